@@ -1,0 +1,1122 @@
+//! The cell file (schema version 1, DESIGN §2): serde types, loading and validation.
+//!
+//! Loading goes in three steps so that every refusal names the key that is wrong:
+//! the YAML is parsed into a generic tree (syntax errors, with line and column), the
+//! tree is scanned for NaN and infinities, and only then is it deserialized into the
+//! typed [`CellFile`] through `serde_path_to_error`, which records the key path of a
+//! type error or an unknown key. [`Cell::load`] then applies the semantic rules of §2
+//! that need more than one value at a time (polygons, grid bounds, budgets, ...).
+//! Rules that need the URDF (joint names, limits, link names) are checked when the
+//! robot is loaded (`robot.rs`, `scene.rs`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::{InputError, did_you_mean};
+use crate::geometry::{FloorPoint, FloorRect, bounding_rect, polygon_defect};
+use crate::limits::Iso13855Edition;
+
+/// The only schema version this build reads.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Grid of the floor (DESIGN §2 `grid`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    /// Floor x, y of the lower-left corner, m.
+    #[serde(rename = "origin")]
+    pub origin_m: FloorPoint,
+    /// Extent in x and y, m.
+    #[serde(rename = "size")]
+    pub size_m: [f64; 2],
+    /// Edge of one square cell, m.
+    #[serde(rename = "cell")]
+    pub cell_m: f64,
+}
+
+/// A pose given as translation (m) and roll-pitch-yaw (rad), URDF convention.
+#[derive(Debug, Clone, Copy, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    #[serde(default, rename = "xyz")]
+    pub xyz_m: [f64; 3],
+    #[serde(default, rename = "rpy")]
+    pub rpy_rad: [f64; 3],
+}
+
+/// The tool centre point: an offset in a link's frame.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TcpSpec {
+    pub link: String,
+    #[serde(default, rename = "xyz")]
+    pub xyz_m: [f64; 3],
+}
+
+/// Which URDF geometry is the robot's surface.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GeometryKind {
+    #[default]
+    Collision,
+    Visual,
+}
+
+impl GeometryKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            GeometryKind::Collision => "collision",
+            GeometryKind::Visual => "visual",
+        }
+    }
+    pub fn other(self) -> GeometryKind {
+        match self {
+            GeometryKind::Collision => GeometryKind::Visual,
+            GeometryKind::Visual => GeometryKind::Collision,
+        }
+    }
+}
+
+/// `moving_mass`: a number of kilograms, or `auto`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MovingMass {
+    /// Sum of the URDF masses of the links moved by the first movable joint.
+    Auto,
+    Kg(f64),
+}
+
+impl<'de> Deserialize<'de> for MovingMass {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            Kg(f64),
+            Word(String),
+        }
+        match Repr::deserialize(d) {
+            Ok(Repr::Kg(kg)) => Ok(MovingMass::Kg(kg)),
+            Ok(Repr::Word(w)) if w == "auto" => Ok(MovingMass::Auto),
+            _ => Err(serde::de::Error::custom("expected a mass in kg or `auto`")),
+        }
+    }
+}
+
+/// Braking data of one joint from the manufacturer's stopping charts (category 1
+/// stop, ISO 10218-1 Annex B style), at `at_speed`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointStopSpec {
+    /// Braking time at `at_speed`, s.
+    #[serde(rename = "time")]
+    pub time_s: f64,
+    /// Braking angle at `at_speed`, rad (m for a prismatic joint).
+    #[serde(rename = "angle")]
+    pub angle_rad: f64,
+    /// Joint speed the chart was measured at, rad/s.
+    #[serde(rename = "at_speed")]
+    pub at_speed_rad_s: f64,
+}
+
+/// The robot's stopping behaviour.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StoppingSpec {
+    /// Detection and controller time before braking starts, s.
+    #[serde(rename = "reaction_time")]
+    pub reaction_time_s: f64,
+    /// Charted joints by URDF joint name.
+    pub joints: BTreeMap<String, JointStopSpec>,
+}
+
+/// `robot` block.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    pub urdf: PathBuf,
+    #[serde(default)]
+    pub base: PoseSpec,
+    pub tcp: TcpSpec,
+    #[serde(default)]
+    pub geometry: GeometryKind,
+    /// Values (rad or m) of movable joints that are not in the trajectory.
+    #[serde(default)]
+    pub hold: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub allow_out_of_limits: bool,
+    #[serde(default = "default_surface_points")]
+    pub surface_points: usize,
+    /// Seed of the surface sampling; the same seed gives the same points.
+    #[serde(default)]
+    pub seed: u64,
+    /// Effective payload incl. tool and part (m_L), kg.
+    #[serde(rename = "payload")]
+    pub payload_kg: f64,
+    pub moving_mass: MovingMass,
+    /// Smallest robot contact area for the pressure limit, m².
+    #[serde(default = "default_contact_area", rename = "contact_area")]
+    pub contact_area_m2: f64,
+    pub stopping: StoppingSpec,
+}
+
+fn default_surface_points() -> usize {
+    1500
+}
+fn default_contact_area() -> f64 {
+    1.0e-4
+}
+
+/// Joint-space interpolation between waypoints.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    #[default]
+    Linear,
+    /// C² cubic spline: natural at the ends of an open path, periodic for a cycle.
+    Cubic,
+}
+
+/// `trajectory` block as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectorySpec {
+    /// Joint names in column order. Optional with `csv`, whose header names them.
+    #[serde(default)]
+    pub joints: Vec<String>,
+    /// Rows `[time, q1..qn]`.
+    #[serde(default)]
+    pub waypoints: Vec<Vec<f64>>,
+    /// Alternative to `waypoints`: a CSV file with a header `time,<joint>,...`.
+    #[serde(default)]
+    pub csv: Option<PathBuf>,
+    #[serde(default)]
+    pub interpolation: Interpolation,
+    #[serde(default = "default_frames")]
+    pub frames: usize,
+}
+
+fn default_frames() -> usize {
+    40
+}
+
+/// A cuboid component, m.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    #[serde(rename = "min")]
+    pub min_m: [f64; 3],
+    #[serde(rename = "max")]
+    pub max_m: [f64; 3],
+}
+
+/// A vertical cylinder standing on the floor, m.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    #[serde(rename = "center")]
+    pub center_m: FloorPoint,
+    #[serde(rename = "radius")]
+    pub radius_m: f64,
+    #[serde(rename = "height")]
+    pub height_m: f64,
+}
+
+/// A component as written: exactly one of `box`, `cylinder`, `polygon` (+ `height`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentSpec {
+    pub name: String,
+    #[serde(default, rename = "box")]
+    pub cuboid: Option<BoxSpec>,
+    #[serde(default)]
+    pub cylinder: Option<CylinderSpec>,
+    #[serde(default)]
+    pub polygon: Option<Vec<FloorPoint>>,
+    #[serde(default, rename = "height")]
+    pub height_m: Option<f64>,
+}
+
+/// A static workstation component (WC), validated.
+#[derive(Debug, Clone)]
+pub struct Component {
+    pub name: String,
+    pub shape: ComponentShape,
+}
+
+/// The solid of a component. All stand on the floor or float as boxes.
+#[derive(Debug, Clone)]
+pub enum ComponentShape {
+    Cuboid(BoxSpec),
+    Cylinder(CylinderSpec),
+    /// A vertical prism from the floor to `height_m` over a simple polygon.
+    Prism { polygon: Vec<FloorPoint>, height_m: f64 },
+}
+
+impl Component {
+    /// Floor rectangle the component covers.
+    pub fn floor_rect(&self) -> FloorRect {
+        match &self.shape {
+            ComponentShape::Cuboid(b) => FloorRect { min: [b.min_m[0], b.min_m[1]], max: [b.max_m[0], b.max_m[1]] },
+            ComponentShape::Cylinder(c) => FloorRect {
+                min: [c.center_m[0] - c.radius_m, c.center_m[1] - c.radius_m],
+                max: [c.center_m[0] + c.radius_m, c.center_m[1] + c.radius_m],
+            },
+            ComponentShape::Prism { polygon, .. } => bounding_rect(polygon),
+        }
+    }
+}
+
+/// Where people enter the floor.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Access {
+    /// From anywhere outside the grid.
+    Border,
+    /// From these floor segments only.
+    Segments(Vec<[FloorPoint; 2]>),
+}
+
+impl<'de> Deserialize<'de> for Access {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            Word(String),
+            Segments(Vec<[FloorPoint; 2]>),
+        }
+        match Repr::deserialize(d) {
+            Ok(Repr::Word(w)) if w == "border" => Ok(Access::Border),
+            Ok(Repr::Segments(s)) if !s.is_empty() => Ok(Access::Segments(s)),
+            _ => Err(serde::de::Error::custom("expected `border` or a non-empty list of entry segments [[x1, y1], [x2, y2]]")),
+        }
+    }
+}
+
+fn default_access() -> Access {
+    Access::Border
+}
+
+/// A type of person expected in the cell.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumanType {
+    #[serde(rename = "stature")]
+    pub stature_m: f64,
+    /// Knows the robot and its motion (trained operator) — affects avoidance.
+    pub aware: bool,
+}
+
+/// `humans` block.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumansSpec {
+    /// Radius of free floor a person needs to pass, m.
+    #[serde(rename = "clearance")]
+    pub clearance_m: f64,
+    #[serde(default = "default_access")]
+    pub access: Access,
+    pub types: BTreeMap<String, HumanType>,
+}
+
+/// How often a person is in an area (IEC 62061 Fr).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Exposure {
+    Hourly,
+    Daily,
+    Weekly,
+    Yearly,
+    Rare,
+}
+
+/// A reasonably foreseeable human area (RFHA).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaSpec {
+    pub name: String,
+    pub human: String,
+    pub polygon: Vec<FloorPoint>,
+    pub exposure: Exposure,
+    /// Time window [t0, t1] of the cycle when the area is occupied, s; all cycle if absent.
+    #[serde(default, rename = "during")]
+    pub during_s: Option<[f64; 2]>,
+}
+
+/// A floor area that must stay reachable at every frame (MHAA).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MandatoryAccessSpec {
+    pub name: String,
+    pub polygon: Vec<FloorPoint>,
+}
+
+/// `risk.matrix`: `default` or an explicit table (rows Se 4..1, columns Cl bands).
+#[derive(Debug, Clone, PartialEq)]
+pub enum MatrixSpec {
+    Default,
+    Table([[u8; 5]; 4]),
+}
+
+impl<'de> Deserialize<'de> for MatrixSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            Word(String),
+            Table([[u8; 5]; 4]),
+        }
+        match Repr::deserialize(d) {
+            Ok(Repr::Word(w)) if w == "default" => Ok(MatrixSpec::Default),
+            Ok(Repr::Table(t)) => Ok(MatrixSpec::Table(t)),
+            _ => Err(serde::de::Error::custom(
+                "expected `default` or 4 rows (Se 4, 3, 2, 1) of 5 risk levels (Cl 3-4, 5-7, 8-10, 11-13, 14-15)",
+            )),
+        }
+    }
+}
+
+/// `risk` block.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RiskSpec {
+    /// Highest acceptable risk level, 0..5.
+    #[serde(default = "default_acceptable")]
+    pub acceptable: u8,
+    #[serde(default = "default_matrix")]
+    pub matrix: MatrixSpec,
+    #[serde(default = "default_body_model")]
+    pub body_model: String,
+}
+
+fn default_acceptable() -> u8 {
+    2
+}
+fn default_matrix() -> MatrixSpec {
+    MatrixSpec::Default
+}
+fn default_body_model() -> String {
+    "iso-ts-15066".into()
+}
+
+impl Default for RiskSpec {
+    fn default() -> Self {
+        RiskSpec { acceptable: default_acceptable(), matrix: default_matrix(), body_model: default_body_model() }
+    }
+}
+
+/// Physical barrier (fence) devices the proposer may place.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicalBarrierSpec {
+    #[serde(default = "d_pb_height", rename = "height")]
+    pub height_m: f64,
+    #[serde(default = "d_pb_points")]
+    pub max_points: usize,
+    #[serde(default = "d_pb_thickness", rename = "thickness")]
+    pub thickness_m: f64,
+}
+fn d_pb_height() -> f64 {
+    1.4
+}
+fn d_pb_points() -> usize {
+    6
+}
+fn d_pb_thickness() -> f64 {
+    0.05
+}
+impl Default for PhysicalBarrierSpec {
+    fn default() -> Self {
+        PhysicalBarrierSpec { height_m: d_pb_height(), max_points: d_pb_points(), thickness_m: d_pb_thickness() }
+    }
+}
+
+/// Detection barrier (light curtain) devices.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectionBarrierSpec {
+    #[serde(default = "d_db_response", rename = "response_time")]
+    pub response_time_s: f64,
+    /// Detection capability d, m.
+    #[serde(default = "d_db_resolution", rename = "resolution")]
+    pub resolution_m: f64,
+    /// Time to switch monitoring cases when a window opens, s.
+    #[serde(default, rename = "switching_time")]
+    pub switching_time_s: f64,
+    #[serde(default = "d_db_points")]
+    pub max_points: usize,
+    /// Edition of ISO 13855 for the minimum distance (`2010` or `"2010"`).
+    #[serde(default = "d_db_edition", deserialize_with = "edition_from_yaml")]
+    pub iso13855: Iso13855Edition,
+}
+fn d_db_response() -> f64 {
+    0.03
+}
+fn d_db_resolution() -> f64 {
+    0.03
+}
+fn d_db_points() -> usize {
+    4
+}
+fn d_db_edition() -> Iso13855Edition {
+    Iso13855Edition::E2010
+}
+/// YAML reads an unquoted 2010 as a number: take the year either way.
+fn edition_from_yaml<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Iso13855Edition, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Year(u32),
+        Text(String),
+    }
+    let text = match Repr::deserialize(d) {
+        Ok(Repr::Year(y)) => y.to_string(),
+        Ok(Repr::Text(t)) => t,
+        Err(_) => return Err(serde::de::Error::custom("expected the edition year 2010 or 2024")),
+    };
+    text.parse().map_err(serde::de::Error::custom)
+}
+impl Default for DetectionBarrierSpec {
+    fn default() -> Self {
+        DetectionBarrierSpec {
+            response_time_s: d_db_response(),
+            resolution_m: d_db_resolution(),
+            switching_time_s: 0.0,
+            max_points: d_db_points(),
+            iso13855: d_db_edition(),
+        }
+    }
+}
+
+/// TCP speed-monitoring zones.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TcpZoneSpec {
+    #[serde(default = "d_tz_zones")]
+    pub max_zones: usize,
+    #[serde(default = "d_tz_ratio")]
+    pub min_speed_ratio: f64,
+}
+fn d_tz_zones() -> usize {
+    2
+}
+fn d_tz_ratio() -> f64 {
+    0.1
+}
+impl Default for TcpZoneSpec {
+    fn default() -> Self {
+        TcpZoneSpec { max_zones: d_tz_zones(), min_speed_ratio: d_tz_ratio() }
+    }
+}
+
+/// `measures` block: what the proposer may use.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasureDevices {
+    #[serde(default = "d_max_actions")]
+    pub max_actions: usize,
+    #[serde(default)]
+    pub physical_barrier: PhysicalBarrierSpec,
+    #[serde(default)]
+    pub detection_barrier: DetectionBarrierSpec,
+    #[serde(default)]
+    pub tcp_zone: TcpZoneSpec,
+}
+fn d_max_actions() -> usize {
+    16
+}
+impl Default for MeasureDevices {
+    fn default() -> Self {
+        MeasureDevices {
+            max_actions: d_max_actions(),
+            physical_barrier: PhysicalBarrierSpec::default(),
+            detection_barrier: DetectionBarrierSpec::default(),
+            tcp_zone: TcpZoneSpec::default(),
+        }
+    }
+}
+
+/// Reward coefficients of the decision process (DESIGN §6).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardSpec {
+    #[serde(default = "d_beta")]
+    pub beta: f64,
+    #[serde(default = "d_five")]
+    pub alpha_po: f64,
+    #[serde(default = "d_five")]
+    pub alpha_haa: f64,
+    #[serde(default = "d_one")]
+    pub alpha_ct: f64,
+    #[serde(default = "d_one")]
+    pub alpha_v: f64,
+    #[serde(default = "d_one")]
+    pub success_bonus: f64,
+    #[serde(default = "d_beta")]
+    pub invalid_penalty: f64,
+}
+fn d_beta() -> f64 {
+    0.1
+}
+fn d_five() -> f64 {
+    5.0
+}
+fn d_one() -> f64 {
+    1.0
+}
+impl Default for RewardSpec {
+    fn default() -> Self {
+        RewardSpec {
+            beta: d_beta(),
+            alpha_po: d_five(),
+            alpha_haa: d_five(),
+            alpha_ct: d_one(),
+            alpha_v: d_one(),
+            success_bonus: d_one(),
+            invalid_penalty: d_beta(),
+        }
+    }
+}
+
+/// Resource budget: a cell file from someone else must not exhaust the machine.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BudgetSpec {
+    #[serde(default = "d_cells")]
+    pub max_grid_cells: usize,
+    #[serde(default = "d_frames")]
+    pub max_frames: usize,
+    #[serde(default = "d_points")]
+    pub max_surface_points: usize,
+    #[serde(default = "d_mesh_bytes")]
+    pub max_mesh_bytes: u64,
+}
+fn d_cells() -> usize {
+    4_000_000
+}
+fn d_frames() -> usize {
+    2000
+}
+fn d_points() -> usize {
+    100_000
+}
+fn d_mesh_bytes() -> u64 {
+    200_000_000
+}
+impl Default for BudgetSpec {
+    fn default() -> Self {
+        BudgetSpec {
+            max_grid_cells: d_cells(),
+            max_frames: d_frames(),
+            max_surface_points: d_points(),
+            max_mesh_bytes: d_mesh_bytes(),
+        }
+    }
+}
+
+/// The cell file exactly as written (schema version 1).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellFile {
+    pub riskrl: u32,
+    pub name: String,
+    pub grid: GridSpec,
+    pub robot: RobotSpec,
+    pub trajectory: TrajectorySpec,
+    #[serde(default)]
+    pub components: Vec<ComponentSpec>,
+    pub humans: HumansSpec,
+    #[serde(default)]
+    pub areas: Vec<AreaSpec>,
+    #[serde(default)]
+    pub mandatory_access: Vec<MandatoryAccessSpec>,
+    #[serde(default)]
+    pub risk: RiskSpec,
+    #[serde(default)]
+    pub measures: MeasureDevices,
+    #[serde(default)]
+    pub reward: RewardSpec,
+    #[serde(default)]
+    pub budget: BudgetSpec,
+}
+
+/// The floor grid, validated: `nx × ny` square cells of `cell_m`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    pub origin_m: FloorPoint,
+    pub cell_m: f64,
+    pub nx: usize,
+    pub ny: usize,
+}
+
+impl Grid {
+    pub fn rect(&self) -> FloorRect {
+        FloorRect {
+            min: self.origin_m,
+            max: [self.origin_m[0] + self.nx as f64 * self.cell_m, self.origin_m[1] + self.ny as f64 * self.cell_m],
+        }
+    }
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Cell (ix, iy) holding a floor point; a point on the far edge belongs to the
+    /// last cell; outside the grid is `None`.
+    pub fn cell_of(&self, p: FloorPoint) -> Option<(usize, usize)> {
+        let fx = (p[0] - self.origin_m[0]) / self.cell_m;
+        let fy = (p[1] - self.origin_m[1]) / self.cell_m;
+        const EDGE_TOL: f64 = 1e-9;
+        if !(fx >= -EDGE_TOL && fy >= -EDGE_TOL && fx <= self.nx as f64 + EDGE_TOL && fy <= self.ny as f64 + EDGE_TOL) {
+            return None;
+        }
+        let ix = (fx.max(0.0) as usize).min(self.nx - 1);
+        let iy = (fy.max(0.0) as usize).min(self.ny - 1);
+        Some((ix, iy))
+    }
+    /// Centre of cell (ix, iy), m.
+    pub fn center(&self, ix: usize, iy: usize) -> FloorPoint {
+        [
+            self.origin_m[0] + (ix as f64 + 0.5) * self.cell_m,
+            self.origin_m[1] + (iy as f64 + 0.5) * self.cell_m,
+        ]
+    }
+}
+
+/// A validated waypoint table: `times_s[k]` and `q[k]` in the order of `joints`.
+#[derive(Debug, Clone)]
+pub struct Waypoints {
+    pub joints: Vec<String>,
+    pub times_s: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    /// Where the rows came from (the cell file or the CSV), for error messages.
+    pub source: PathBuf,
+    /// Key path of the rows (`trajectory.waypoints` or `trajectory.csv`).
+    pub key: String,
+}
+
+impl Waypoints {
+    /// A trajectory whose last waypoint equals its first (within 1e-9) is a cycle.
+    pub fn is_cycle(&self) -> bool {
+        let (first, last) = (&self.q[0], &self.q[self.q.len() - 1]);
+        self.q.len() > 1 && first.iter().zip(last).all(|(a, b)| (a - b).abs() <= 1e-9)
+    }
+}
+
+/// A loaded and validated cell.
+#[derive(Debug, Clone)]
+pub struct Cell {
+    /// The cell file itself.
+    pub path: PathBuf,
+    /// The file as written; paths in it are already resolved against its folder.
+    pub file: CellFile,
+    pub grid: Grid,
+    pub waypoints: Waypoints,
+    pub components: Vec<Component>,
+}
+
+impl Cell {
+    /// Reads, parses and validates a cell file.
+    pub fn load(path: &Path) -> Result<Cell, InputError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(path, "", format!("cannot read the cell file: {e}")))?;
+        Cell::from_yaml(&text, path)
+    }
+
+    /// Parses and validates cell-file text; `path` names it in errors and anchors
+    /// relative paths.
+    pub fn from_yaml(text: &str, path: &Path) -> Result<Cell, InputError> {
+        let mut file: CellFile = parse_yaml_strict(text, path)?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        file.robot.urdf = dir.join(&file.robot.urdf);
+        if let Some(csv) = &file.trajectory.csv {
+            file.trajectory.csv = Some(dir.join(csv));
+        }
+        let v = Validator { path };
+        if file.riskrl != SCHEMA_VERSION {
+            return Err(v.err("riskrl", format!("schema version {} is not supported; this riskrl reads version {SCHEMA_VERSION}", file.riskrl)));
+        }
+        let grid = v.grid(&file.grid, &file.budget)?;
+        v.robot(&file.robot, &file.budget)?;
+        let waypoints = v.trajectory(&file.trajectory, &file.budget)?;
+        let components = v.components(&file.components, &grid)?;
+        v.humans(&file.humans, &grid)?;
+        v.areas(&file, &grid, &waypoints)?;
+        for (i, m) in file.mandatory_access.iter().enumerate() {
+            v.polygon_in_grid(&format!("mandatory_access[{i}].polygon"), &m.polygon, &grid)?;
+        }
+        v.risk(&file.risk)?;
+        v.measure_devices(&file.measures)?;
+        Ok(Cell { path: path.to_path_buf(), file, grid, waypoints, components })
+    }
+
+    /// Folder of the cell file.
+    pub fn dir(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new("."))
+    }
+}
+
+/// Parses YAML into `T` with key paths in every error, NaN/inf refused, unknown keys
+/// refused with a "did you mean" hint. Shared by the cell and the measures files.
+pub fn parse_yaml_strict<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T, InputError> {
+    let tree: serde_norway::Value = serde_norway::from_str(text).map_err(|e| {
+        let at = e.location().map(|l| format!(" (line {}, column {})", l.line(), l.column())).unwrap_or_default();
+        InputError::new(path, "", format!("not valid YAML{at}: {e}"))
+    })?;
+    if let Some(key) = find_non_finite(&tree, String::new()) {
+        return Err(InputError::new(path, key, "NaN or infinity is not a usable value"));
+    }
+    serde_path_to_error::deserialize(tree).map_err(|e| {
+        let key = e.path().to_string();
+        let key = if key == "." { String::new() } else { key };
+        InputError::new(path, key, explain_serde_error(&e.inner().to_string()))
+    })
+}
+
+/// Key path of the first NaN or infinite number in a YAML tree.
+fn find_non_finite(v: &serde_norway::Value, at: String) -> Option<String> {
+    match v {
+        serde_norway::Value::Number(n) => n.as_f64().filter(|x| !x.is_finite()).map(|_| at),
+        serde_norway::Value::Sequence(items) => {
+            items.iter().enumerate().find_map(|(i, x)| find_non_finite(x, format!("{at}[{i}]")))
+        }
+        serde_norway::Value::Mapping(m) => m.iter().find_map(|(k, x)| {
+            let name = k.as_str().map(str::to_owned).unwrap_or_else(|| format!("{k:?}"));
+            let sub = if at.is_empty() { name } else { format!("{at}.{name}") };
+            find_non_finite(x, sub)
+        }),
+        serde_norway::Value::Tagged(t) => find_non_finite(&t.value, at),
+        _ => None,
+    }
+}
+
+/// Turns serde's "unknown field `x`, expected one of `a`, `b`" into a message with
+/// a "did you mean" hint; other messages pass through.
+fn explain_serde_error(msg: &str) -> String {
+    let Some(rest) = msg.strip_prefix("unknown field `") else {
+        return msg.to_string();
+    };
+    let Some((word, expected)) = rest.split_once('`') else {
+        return msg.to_string();
+    };
+    let candidates: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    match did_you_mean(word, candidates.iter().copied()) {
+        Some(best) => format!("unknown key `{word}` (did you mean `{best}`?)"),
+        None if candidates.is_empty() => format!("unknown key `{word}`"),
+        None => format!("unknown key `{word}`; the keys allowed here are {}", candidates.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// The semantic rules of DESIGN §2, each naming its key.
+struct Validator<'a> {
+    path: &'a Path,
+}
+
+impl Validator<'_> {
+    fn err(&self, key: impl Into<String>, msg: impl Into<String>) -> InputError {
+        InputError::new(self.path, key, msg)
+    }
+
+    fn positive(&self, key: &str, value: f64) -> Result<(), InputError> {
+        if value > 0.0 { Ok(()) } else { Err(self.err(key, format!("must be greater than 0, got {value}"))) }
+    }
+
+    fn non_negative(&self, key: &str, value: f64) -> Result<(), InputError> {
+        if value >= 0.0 { Ok(()) } else { Err(self.err(key, format!("must not be negative, got {value}"))) }
+    }
+
+    fn grid(&self, g: &GridSpec, budget: &BudgetSpec) -> Result<Grid, InputError> {
+        self.positive("grid.cell", g.cell_m)?;
+        self.positive("grid.size[0]", g.size_m[0])?;
+        self.positive("grid.size[1]", g.size_m[1])?;
+        let mut n = [0usize; 2];
+        for k in 0..2 {
+            let cells = g.size_m[k] / g.cell_m;
+            let rounded = cells.round();
+            if (cells - rounded).abs() > 1e-6 * rounded.max(1.0) || rounded < 1.0 {
+                return Err(self.err(format!("grid.size[{k}]"), format!("{} m is not a whole number of {} m cells", g.size_m[k], g.cell_m)));
+            }
+            n[k] = rounded as usize;
+        }
+        let total = n[0].saturating_mul(n[1]);
+        if total > budget.max_grid_cells {
+            return Err(self.err("grid", format!("{} × {} = {total} cells is over the budget of {} (raise `budget.max_grid_cells` if you mean it)", n[0], n[1], budget.max_grid_cells)));
+        }
+        Ok(Grid { origin_m: g.origin_m, cell_m: g.cell_m, nx: n[0], ny: n[1] })
+    }
+
+    fn robot(&self, r: &RobotSpec, budget: &BudgetSpec) -> Result<(), InputError> {
+        if r.surface_points == 0 {
+            return Err(self.err("robot.surface_points", "at least one surface point is needed"));
+        }
+        if r.surface_points > budget.max_surface_points {
+            return Err(self.err("robot.surface_points", format!("{} is over the budget of {} (raise `budget.max_surface_points` if you mean it)", r.surface_points, budget.max_surface_points)));
+        }
+        self.non_negative("robot.payload", r.payload_kg)?;
+        if let MovingMass::Kg(kg) = r.moving_mass {
+            self.positive("robot.moving_mass", kg)?;
+        }
+        self.positive("robot.contact_area", r.contact_area_m2)?;
+        self.non_negative("robot.stopping.reaction_time", r.stopping.reaction_time_s)?;
+        if r.stopping.joints.is_empty() {
+            return Err(self.err("robot.stopping.joints", "chart at least one joint (the manufacturer's stopping data); uncharted joints brake in the slowest charted time"));
+        }
+        for (name, j) in &r.stopping.joints {
+            let key = format!("robot.stopping.joints.{name}");
+            self.positive(&format!("{key}.time"), j.time_s)?;
+            self.non_negative(&format!("{key}.angle"), j.angle_rad)?;
+            self.positive(&format!("{key}.at_speed"), j.at_speed_rad_s)?;
+        }
+        let ext = r.urdf.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ext == "xacro" {
+            return Err(self.err("robot.urdf", format!("{} is a xacro file, not a URDF: expand it first (for example `xacro {} > robot.urdf`) and point `robot.urdf` at the result", r.urdf.display(), r.urdf.display())));
+        }
+        Ok(())
+    }
+
+    fn trajectory(&self, t: &TrajectorySpec, budget: &BudgetSpec) -> Result<Waypoints, InputError> {
+        if t.frames < 2 {
+            return Err(self.err("trajectory.frames", format!("at least 2 frames are needed, got {}", t.frames)));
+        }
+        if t.frames > budget.max_frames {
+            return Err(self.err("trajectory.frames", format!("{} frames is over the budget of {} (raise `budget.max_frames` if you mean it)", t.frames, budget.max_frames)));
+        }
+        let wp = match (&t.csv, t.waypoints.is_empty()) {
+            (Some(_), false) => return Err(self.err("trajectory", "give either `waypoints` or `csv`, not both")),
+            (None, true) => return Err(self.err("trajectory.waypoints", "no waypoints (give `waypoints` rows or a `csv` file)")),
+            (None, false) => {
+                if t.joints.is_empty() {
+                    return Err(self.err("trajectory.joints", "name the joints of the waypoint columns"));
+                }
+                Waypoints { joints: t.joints.clone(), times_s: vec![], q: vec![], source: self.path.to_path_buf(), key: "trajectory.waypoints".into() }
+                    .with_rows(&t.waypoints, |i| format!("trajectory.waypoints[{i}]"))?
+            }
+            (Some(csv), true) => read_trajectory_csv(csv, &t.joints, self.path)?,
+        };
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, j) in wp.joints.iter().enumerate() {
+            if !seen.insert(j) {
+                return Err(self.err(format!("trajectory.joints[{i}]"), format!("joint `{j}` is listed twice")));
+            }
+        }
+        Ok(wp)
+    }
+
+    fn components(&self, specs: &[ComponentSpec], grid: &Grid) -> Result<Vec<Component>, InputError> {
+        let mut out = Vec::with_capacity(specs.len());
+        for (i, c) in specs.iter().enumerate() {
+            let key = format!("components[{i}]");
+            let shape = match (&c.cuboid, &c.cylinder, &c.polygon) {
+                (Some(b), None, None) => {
+                    for k in 0..3 {
+                        if b.min_m[k] >= b.max_m[k] {
+                            return Err(self.err(format!("{key}.box"), format!("min must be below max in every axis (axis {k}: {} ≥ {})", b.min_m[k], b.max_m[k])));
+                        }
+                    }
+                    self.non_negative(&format!("{key}.box.min[2]"), b.min_m[2])?;
+                    ComponentShape::Cuboid(*b)
+                }
+                (None, Some(cy), None) => {
+                    self.positive(&format!("{key}.cylinder.radius"), cy.radius_m)?;
+                    self.positive(&format!("{key}.cylinder.height"), cy.height_m)?;
+                    ComponentShape::Cylinder(*cy)
+                }
+                (None, None, Some(poly)) => {
+                    if let Some(defect) = polygon_defect(poly) {
+                        return Err(self.err(format!("{key}.polygon"), defect));
+                    }
+                    let Some(h) = c.height_m else {
+                        return Err(self.err(format!("{key}.height"), "a polygon component needs a height"));
+                    };
+                    self.positive(&format!("{key}.height"), h)?;
+                    ComponentShape::Prism { polygon: poly.clone(), height_m: h }
+                }
+                _ => return Err(self.err(&key, format!("component `{}` needs exactly one shape: `box`, `cylinder` or `polygon`", c.name))),
+            };
+            if c.height_m.is_some() && !matches!(shape, ComponentShape::Prism { .. }) {
+                return Err(self.err(format!("{key}.height"), "`height` belongs to a polygon component (boxes and cylinders carry their own)"));
+            }
+            let comp = Component { name: c.name.clone(), shape };
+            if !grid.rect().contains_rect(&comp.floor_rect()) {
+                return Err(self.err(&key, format!("component `{}` reaches outside the grid", c.name)));
+            }
+            out.push(comp);
+        }
+        Ok(out)
+    }
+
+    fn humans(&self, h: &HumansSpec, grid: &Grid) -> Result<(), InputError> {
+        self.positive("humans.clearance", h.clearance_m)?;
+        if h.types.is_empty() {
+            return Err(self.err("humans.types", "define at least one type of person"));
+        }
+        for (name, t) in &h.types {
+            let key = format!("humans.types.{name}.stature");
+            if !(0.5..=2.5).contains(&t.stature_m) {
+                return Err(self.err(key, format!("a stature of {} m is not a person's (0.5 to 2.5 m)", t.stature_m)));
+            }
+        }
+        if let Access::Segments(segs) = &h.access {
+            for (i, s) in segs.iter().enumerate() {
+                if s[0] == s[1] {
+                    return Err(self.err(format!("humans.access[{i}]"), "an entry segment needs two different points"));
+                }
+                if !grid.rect().contains_rect(&bounding_rect(s)) {
+                    return Err(self.err(format!("humans.access[{i}]"), "the entry segment lies outside the grid"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn areas(&self, file: &CellFile, grid: &Grid, wp: &Waypoints) -> Result<(), InputError> {
+        let (t0, t1) = (wp.times_s[0], wp.times_s[wp.times_s.len() - 1]);
+        for (i, a) in file.areas.iter().enumerate() {
+            let key = format!("areas[{i}]");
+            if !file.humans.types.contains_key(&a.human) {
+                let hint = did_you_mean(&a.human, file.humans.types.keys().map(String::as_str))
+                    .map(|h| format!(" (did you mean `{h}`?)"))
+                    .unwrap_or_else(|| format!("; defined types: {}", file.humans.types.keys().cloned().collect::<Vec<_>>().join(", ")));
+                return Err(self.err(format!("{key}.human"), format!("unknown human type `{}`{hint}", a.human)));
+            }
+            self.polygon_in_grid(&format!("{key}.polygon"), &a.polygon, grid)?;
+            if let Some([a0, a1]) = a.during_s {
+                if a0 >= a1 {
+                    return Err(self.err(format!("{key}.during"), format!("the window [{a0}, {a1}] is empty")));
+                }
+                if a1 < t0 || a0 > t1 {
+                    return Err(self.err(format!("{key}.during"), format!("the window [{a0}, {a1}] s lies outside the cycle [{t0}, {t1}] s")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn polygon_in_grid(&self, key: &str, poly: &[FloorPoint], grid: &Grid) -> Result<(), InputError> {
+        if let Some(defect) = polygon_defect(poly) {
+            return Err(self.err(key, defect));
+        }
+        if !grid.rect().contains_rect(&bounding_rect(poly)) {
+            return Err(self.err(key, "the polygon reaches outside the grid"));
+        }
+        Ok(())
+    }
+
+    fn risk(&self, r: &RiskSpec) -> Result<(), InputError> {
+        if r.acceptable > 5 {
+            return Err(self.err("risk.acceptable", format!("risk levels run from 0 to 5, got {}", r.acceptable)));
+        }
+        if let MatrixSpec::Table(t) = &r.matrix {
+            for (i, row) in t.iter().enumerate() {
+                if let Some(bad) = row.iter().find(|l| **l > 5 || **l == 0) {
+                    return Err(self.err(format!("risk.matrix[{i}]"), format!("matrix entries are risk levels 1 to 5, got {bad}")));
+                }
+            }
+        }
+        if r.body_model != "iso-ts-15066" {
+            return Err(self.err("risk.body_model", format!("unknown body model `{}`; the one available is `iso-ts-15066`", r.body_model)));
+        }
+        Ok(())
+    }
+
+    fn measure_devices(&self, m: &MeasureDevices) -> Result<(), InputError> {
+        if m.max_actions == 0 {
+            return Err(self.err("measures.max_actions", "must be at least 1"));
+        }
+        self.positive("measures.physical_barrier.height", m.physical_barrier.height_m)?;
+        self.positive("measures.physical_barrier.thickness", m.physical_barrier.thickness_m)?;
+        if m.physical_barrier.max_points < 2 {
+            return Err(self.err("measures.physical_barrier.max_points", "a barrier needs at least 2 points"));
+        }
+        let db = &m.detection_barrier;
+        self.non_negative("measures.detection_barrier.response_time", db.response_time_s)?;
+        self.non_negative("measures.detection_barrier.switching_time", db.switching_time_s)?;
+        self.positive("measures.detection_barrier.resolution", db.resolution_m)?;
+        if db.max_points < 2 {
+            return Err(self.err("measures.detection_barrier.max_points", "a barrier needs at least 2 points"));
+        }
+        let ratio = m.tcp_zone.min_speed_ratio;
+        if !(ratio > 0.0 && ratio <= 1.0) {
+            return Err(self.err("measures.tcp_zone.min_speed_ratio", format!("a speed ratio lies in (0, 1], got {ratio}")));
+        }
+        Ok(())
+    }
+}
+
+impl Waypoints {
+    /// Fills the table from rows `[time, q1..qn]`, checking widths and times.
+    fn with_rows(mut self, rows: &[Vec<f64>], key_of: impl Fn(usize) -> String) -> Result<Waypoints, InputError> {
+        if rows.len() < 2 {
+            return Err(InputError::new(&self.source, &self.key, format!("at least 2 waypoints are needed, got {}", rows.len())));
+        }
+        let width = self.joints.len() + 1;
+        for (i, row) in rows.iter().enumerate() {
+            if row.len() != width {
+                return Err(InputError::new(&self.source, key_of(i), format!("has {} values, expected {width} (time and {} joints)", row.len(), self.joints.len())));
+            }
+            if let Some(j) = row.iter().position(|x| !x.is_finite()) {
+                return Err(InputError::new(&self.source, key_of(i), format!("value {} is NaN or infinite", j + 1)));
+            }
+            if i > 0 && row[0] <= rows[i - 1][0] {
+                return Err(InputError::new(&self.source, key_of(i), format!("time {} s does not increase after {} s", row[0], rows[i - 1][0])));
+            }
+            self.times_s.push(row[0]);
+            self.q.push(row[1..].to_vec());
+        }
+        Ok(self)
+    }
+}
+
+/// Reads `time,<joint>,...` rows from a CSV file (comma separated, `#` comments).
+fn read_trajectory_csv(csv: &Path, joints: &[String], cell_path: &Path) -> Result<Waypoints, InputError> {
+    let text = std::fs::read_to_string(csv).map_err(|e| {
+        InputError::new(cell_path, "trajectory.csv", format!("cannot read {}: {e}", csv.display()))
+    })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let Some((_, header)) = lines.next() else {
+        return Err(InputError::new(csv, "", "the trajectory CSV is empty"));
+    };
+    let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
+    if names.first().map(String::as_str) != Some("time") {
+        return Err(InputError::new(csv, "line 1", "the header must start with `time`, followed by the joint names"));
+    }
+    let csv_joints = names[1..].to_vec();
+    if !joints.is_empty() && joints != csv_joints.as_slice() {
+        return Err(InputError::new(cell_path, "trajectory.joints", format!("the joints ({}) differ from the CSV header ({})", joints.join(", "), csv_joints.join(", "))));
+    }
+    let mut rows = Vec::new();
+    let mut line_numbers = Vec::new();
+    for (n, line) in lines {
+        let mut row = Vec::with_capacity(names.len());
+        for (c, field) in line.split(',').enumerate() {
+            let x: f64 = field.trim().parse().map_err(|_| {
+                InputError::new(csv, format!("line {}", n + 1), format!("column {} `{}` is not a number", c + 1, field.trim()))
+            })?;
+            row.push(x);
+        }
+        rows.push(row);
+        line_numbers.push(n + 1);
+    }
+    Waypoints { joints: csv_joints, times_s: vec![], q: vec![], source: csv.to_path_buf(), key: "trajectory.csv".into() }
+        .with_rows(&rows, |i| line_numbers.get(i).map(|n| format!("line {n}")).unwrap_or_default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_key_hint() {
+        let m = explain_serde_error("unknown field `surface_point`, expected one of `urdf`, `surface_points`");
+        assert_eq!(m, "unknown key `surface_point` (did you mean `surface_points`?)");
+    }
+
+    #[test]
+    fn grid_cell_of_far_edge_is_last_cell() {
+        let g = Grid { origin_m: [0.0, 0.0], cell_m: 0.5, nx: 4, ny: 2 };
+        assert_eq!(g.cell_of([2.0, 1.0]), Some((3, 1)));
+        assert_eq!(g.cell_of([0.0, 0.0]), Some((0, 0)));
+        assert_eq!(g.cell_of([2.01, 0.0]), None);
+        assert_eq!(g.cell_of([0.74, 0.26]), Some((1, 0)));
+    }
+}

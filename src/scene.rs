@@ -1,0 +1,534 @@
+//! The scene per frame (DESIGN §3): poses, surface points and their velocities, the
+//! TCP, the stopping model and the robot's floor footprints (RO, SRO) next to the
+//! components' (WC).
+
+use std::collections::HashSet;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
+
+use crate::cell::{Cell, Grid};
+use crate::error::InputError;
+use crate::grids::{BitGrid, component_footprint};
+use crate::kinematics::{JointMap, Tcp, link_poses, pose_from_spec};
+use crate::mesh::TriMesh;
+use crate::rng::SplitMix64;
+use crate::robot::{JointKind, Robot};
+use crate::trajectory::JointPath;
+
+/// Robot points slower than this cannot strike or clamp (DESIGN §4.2), m/s.
+pub const MIN_HAZARD_SPEED_MPS: f64 = 0.01;
+
+/// Points sampled on the robot surface, each on one link, in that link's frame.
+#[derive(Debug, Clone, Default)]
+pub struct LinkPoints {
+    pub link: Vec<u32>,
+    pub local: Vec<Point3<f64>>,
+}
+
+impl LinkPoints {
+    pub fn len(&self) -> usize {
+        self.local.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.local.is_empty()
+    }
+}
+
+/// How one joint brakes in a category 1 stop.
+#[derive(Debug, Clone, Copy)]
+enum Braking {
+    /// From the manufacturer's chart: `time·s` and `angle·s²` with s = |q̇| / at_speed.
+    Charted { time_s: f64, angle: f64, at_speed: f64 },
+    /// Not charted: the slowest charted time scaled by s = |q̇| / reference speed
+    /// (URDF velocity limit), decelerating linearly.
+    Uncharted { reference_speed: f64 },
+    /// Not a moving joint (fixed, or a mimic that follows its leader).
+    None,
+}
+
+/// The stopping model of DESIGN §3.
+#[derive(Debug, Clone)]
+pub struct StoppingModel {
+    pub reaction_time_s: f64,
+    braking: Vec<Braking>,
+    slowest_charted_time_s: f64,
+}
+
+impl StoppingModel {
+    fn for_cell(robot: &Robot, cell: &Cell) -> StoppingModel {
+        let spec = &cell.file.robot.stopping;
+        let slowest = spec.joints.values().map(|j| j.time_s).fold(0.0, f64::max);
+        let fastest_chart = spec.joints.values().map(|j| j.at_speed_rad_s).fold(0.0, f64::max);
+        let braking = robot
+            .joints
+            .iter()
+            .map(|j| match (j.kind, j.mimic, spec.joints.get(&j.name)) {
+                (JointKind::Fixed, _, _) | (_, Some(_), _) => Braking::None,
+                (_, None, Some(c)) => Braking::Charted { time_s: c.time_s, angle: c.angle_rad, at_speed: c.at_speed_rad_s },
+                // Without a URDF velocity limit the fastest charted speed is the
+                // reference: the joint is then taken to brake like the slowest chart.
+                (_, None, None) => Braking::Uncharted { reference_speed: j.velocity_limit.unwrap_or(fastest_chart) },
+            })
+            .collect();
+        StoppingModel { reaction_time_s: spec.reaction_time_s, braking, slowest_charted_time_s: slowest }
+    }
+
+    /// Stopped joint values for a stop triggered at `q` moving at `qdot · speed_ratio`
+    /// (mimic joints are left for the caller to follow); returns the stop time T_s, s.
+    pub fn stop(&self, robot: &Robot, q: &[f64], qdot: &[f64], speed_ratio: f64, stopped: &mut [f64]) -> f64 {
+        let mut braking_max_s: f64 = 0.0;
+        for (j, b) in self.braking.iter().enumerate() {
+            let v = qdot[j] * speed_ratio;
+            let (brake_s, travel) = match *b {
+                Braking::Charted { time_s, angle, at_speed } => {
+                    let s = v.abs() / at_speed;
+                    (time_s * s, v.abs() * self.reaction_time_s + angle * s * s)
+                }
+                Braking::Uncharted { reference_speed } => {
+                    let s = v.abs() / reference_speed;
+                    let t = self.slowest_charted_time_s * s;
+                    (t, v.abs() * (self.reaction_time_s + t / 2.0))
+                }
+                Braking::None => (0.0, 0.0),
+            };
+            braking_max_s = braking_max_s.max(brake_s);
+            stopped[j] = q[j] + v.signum() * travel;
+        }
+        crate::kinematics::apply_mimic(robot, stopped);
+        self.reaction_time_s + braking_max_s
+    }
+}
+
+/// Dense points on the robot surface, at most half a grid cell apart, used to
+/// rasterize footprints: a closed surface projects onto its whole floor shadow, so
+/// marking the cells of dense surface points covers the footprint.
+#[derive(Debug, Clone, Default)]
+pub struct FootprintCloud {
+    pub points: LinkPoints,
+}
+
+/// Everything per frame that the risk model needs.
+pub struct Scene {
+    pub robot: Robot,
+    pub grid: Grid,
+    pub base: Isometry3<f64>,
+    pub tcp: Tcp,
+    pub joint_map: JointMap,
+    pub stopping: StoppingModel,
+    pub path: JointPath,
+    pub times_s: Vec<f64>,
+    /// Time between frames, s.
+    pub frame_dt_s: f64,
+    /// The frames are a closed cycle (differences wrap round).
+    pub cycle: bool,
+    /// Values of every URDF joint per frame, `[t * joints + j]`.
+    pub q: Vec<f64>,
+    /// Joint velocities per frame (the larger one-sided difference), `[t * joints + j]`.
+    pub qdot: Vec<f64>,
+    /// World pose of every link per frame, `[t * links + l]`.
+    pub link_pose: Vec<Isometry3<f64>>,
+    pub points: LinkPoints,
+    /// World positions of the surface points, `[t * points + n]`.
+    pub point_pos: Vec<Point3<f64>>,
+    /// Velocities of the surface points (the larger one-sided difference), m/s.
+    pub point_vel: Vec<Vector3<f64>>,
+    pub tcp_pos: Vec<Point3<f64>>,
+    pub tcp_vel: Vec<Vector3<f64>>,
+    /// Stop time T_s per frame at full speed, s.
+    pub stop_time_s: Vec<f64>,
+    pub footprint: FootprintCloud,
+    /// Workstation components (WC).
+    pub wc: BitGrid,
+    /// Robot occupancy per frame (RO).
+    pub ro: Vec<BitGrid>,
+    /// Stopping robot occupancy per frame (SRO): swept from the pose to the stopped pose.
+    pub sro: Vec<BitGrid>,
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    pub fn frames(&self) -> usize {
+        self.times_s.len()
+    }
+    pub fn joint_count(&self) -> usize {
+        self.robot.joints.len()
+    }
+    pub fn q_at(&self, t: usize) -> &[f64] {
+        let n = self.joint_count();
+        &self.q[t * n..(t + 1) * n]
+    }
+    pub fn qdot_at(&self, t: usize) -> &[f64] {
+        let n = self.joint_count();
+        &self.qdot[t * n..(t + 1) * n]
+    }
+    pub fn poses_at(&self, t: usize) -> &[Isometry3<f64>] {
+        let n = self.robot.links.len();
+        &self.link_pose[t * n..(t + 1) * n]
+    }
+
+    /// Loads the robot of a cell and builds the scene of its trajectory.
+    pub fn build(cell: &Cell) -> Result<Scene, InputError> {
+        let robot = Robot::load(cell)?;
+        Scene::from_robot(cell, robot)
+    }
+
+    /// Builds the scene of `cell` with an already loaded robot.
+    pub fn from_robot(cell: &Cell, robot: Robot) -> Result<Scene, InputError> {
+        let spec = &cell.file.robot;
+        let mut warnings = robot.warnings.clone();
+        let joint_map = JointMap::for_cell(&robot, cell);
+        let path = JointPath::new(&cell.waypoints, cell.file.trajectory.interpolation);
+        check_limits(&robot, cell, &joint_map, &path, &mut warnings)?;
+
+        let grid = cell.grid;
+        let n_frames = cell.file.trajectory.frames;
+        let times_s = path.frame_times(n_frames);
+        let cycle = path.cycle;
+        let frame_dt_s = if cycle { path.duration_s() / n_frames as f64 } else { path.duration_s() / (n_frames - 1) as f64 };
+        let nj = robot.joints.len();
+        let nl = robot.links.len();
+
+        let mut q = vec![0.0; n_frames * nj];
+        let mut row = vec![0.0; path.joint_count()];
+        for (t, &time) in times_s.iter().enumerate() {
+            path.sample(time, &mut row);
+            joint_map.fill(&robot, &row, &mut q[t * nj..(t + 1) * nj]);
+        }
+        let neighbours = |t: usize| -> (Option<usize>, Option<usize>) {
+            let prev = if t > 0 { Some(t - 1) } else if cycle { Some(n_frames - 1) } else { None };
+            let next = if t + 1 < n_frames { Some(t + 1) } else if cycle { Some(0) } else { None };
+            (prev, next)
+        };
+        let mut qdot = vec![0.0; n_frames * nj];
+        for t in 0..n_frames {
+            let (prev, next) = neighbours(t);
+            for j in 0..nj {
+                let back = prev.map(|p| (q[t * nj + j] - q[p * nj + j]) / frame_dt_s).unwrap_or(0.0);
+                let fwd = next.map(|n| (q[n * nj + j] - q[t * nj + j]) / frame_dt_s).unwrap_or(0.0);
+                qdot[t * nj + j] = if fwd.abs() > back.abs() { fwd } else { back };
+            }
+        }
+
+        let base = pose_from_spec(&spec.base);
+        let mut link_pose = vec![Isometry3::identity(); n_frames * nl];
+        link_pose.par_chunks_mut(nl).enumerate().for_each(|(t, out)| link_poses(&robot, &base, &q[t * nj..(t + 1) * nj], out));
+
+        let points = sample_surface(&robot, spec.surface_points, spec.seed);
+        if points.is_empty() {
+            return Err(InputError::new(&cell.path, "robot.geometry", format!("the robot has no {} geometry to sample surface points on", spec.geometry.name())));
+        }
+        let np = points.len();
+        let mut point_pos = vec![Point3::origin(); n_frames * np];
+        point_pos.par_chunks_mut(np).enumerate().for_each(|(t, out)| {
+            let poses = &link_pose[t * nl..(t + 1) * nl];
+            for (o, (l, p)) in out.iter_mut().zip(points.link.iter().zip(&points.local)) {
+                *o = poses[*l as usize] * p;
+            }
+        });
+        let point_vel = larger_differences(&point_pos, np, n_frames, frame_dt_s, &neighbours);
+
+        let tcp_link = robot.link_index(&spec.tcp.link).unwrap_or(robot.root);
+        let tcp = Tcp { link: tcp_link, offset_m: Vector3::from(spec.tcp.xyz_m) };
+        let tcp_pos: Vec<Point3<f64>> = (0..n_frames).map(|t| tcp.position(&link_pose[t * nl..(t + 1) * nl])).collect();
+        let tcp_vel = larger_differences(&tcp_pos, 1, n_frames, frame_dt_s, &neighbours);
+
+        let stopping = StoppingModel::for_cell(&robot, cell);
+        let footprint = footprint_cloud(&robot, grid.cell_m / 2.0, &mut warnings);
+        let wc = component_footprint(&grid, &cell.components);
+
+        let mut scene = Scene {
+            robot,
+            grid,
+            base,
+            tcp,
+            joint_map,
+            stopping,
+            path,
+            times_s,
+            frame_dt_s,
+            cycle,
+            q,
+            qdot,
+            link_pose,
+            points,
+            point_pos,
+            point_vel,
+            tcp_pos,
+            tcp_vel,
+            stop_time_s: vec![0.0; n_frames],
+            footprint,
+            wc,
+            ro: Vec::new(),
+            sro: Vec::new(),
+            warnings,
+        };
+        let ro: Vec<BitGrid> = (0..n_frames)
+            .into_par_iter()
+            .map(|t| {
+                let mut g = BitGrid::for_grid(&scene.grid);
+                scene.mark_footprint(scene.poses_at(t), &mut g);
+                g
+            })
+            .collect();
+        let swept: Vec<(BitGrid, f64)> = (0..n_frames)
+            .into_par_iter()
+            .map(|t| {
+                let mut scratch = SweepScratch::new(&scene);
+                let mut g = BitGrid::for_grid(&scene.grid);
+                let ts = scene.stopping_footprint(t, 1.0, &mut scratch, &mut g);
+                (g, ts)
+            })
+            .collect();
+        scene.ro = ro;
+        for (t, (g, ts)) in swept.into_iter().enumerate() {
+            scene.stop_time_s[t] = ts;
+            scene.sro.push(g);
+        }
+        Ok(scene)
+    }
+
+    /// Marks the floor cells under the robot at the given link poses.
+    pub fn mark_footprint(&self, poses: &[Isometry3<f64>], out: &mut BitGrid) {
+        let cloud = &self.footprint.points;
+        for (l, p) in cloud.link.iter().zip(&cloud.local) {
+            let w = poses[*l as usize] * p;
+            if let Some((ix, iy)) = self.grid.cell_of([w.x, w.y]) {
+                out.set(ix, iy);
+            }
+        }
+    }
+
+    /// The stopping footprint of frame `t` with the robot at `speed_ratio` of its
+    /// programmed speed: all links swept along the joint-space line from the pose to
+    /// the stopped pose, sampled so that no point moves more than one cell between
+    /// samples. Adds to `out`; returns the stop time T_s, s.
+    pub fn stopping_footprint(&self, t: usize, speed_ratio: f64, scratch: &mut SweepScratch, out: &mut BitGrid) -> f64 {
+        let q = self.q_at(t);
+        let stop_time = self.stopping.stop(&self.robot, q, self.qdot_at(t), speed_ratio, &mut scratch.stopped);
+        let poses = self.poses_at(t);
+        let travel_m = self.max_point_travel_bound(poses, q, &scratch.stopped);
+        let samples = (travel_m / self.grid.cell_m).ceil().max(1.0) as usize;
+        for s in 0..=samples {
+            let f = s as f64 / samples as f64;
+            for (j, v) in scratch.q.iter_mut().enumerate() {
+                *v = q[j] + f * (scratch.stopped[j] - q[j]);
+            }
+            link_poses(&self.robot, &self.base, &scratch.q, &mut scratch.poses);
+            self.mark_footprint(&scratch.poses, out);
+        }
+        stop_time
+    }
+
+    /// An upper bound of how far any surface point moves between joint values `a`
+    /// (with link poses `poses`) and `b` along the straight joint-space line: each
+    /// revolute joint moves a point by at most |Δq| times its distance from the joint
+    /// origin, each prismatic joint by |Δq|.
+    fn max_point_travel_bound(&self, poses: &[Isometry3<f64>], a: &[f64], b: &[f64]) -> f64 {
+        let robot = &self.robot;
+        let cloud = &self.footprint.points;
+        let mut worst: f64 = 0.0;
+        for (l, p) in cloud.link.iter().zip(&cloud.local) {
+            let w = poses[*l as usize] * p;
+            let mut bound = 0.0;
+            let mut link = *l as usize;
+            while let Some(j) = robot.links[link].parent_joint {
+                let joint = &robot.joints[j];
+                let dq = (b[j] - a[j]).abs();
+                if dq > 0.0 {
+                    bound += match joint.kind {
+                        JointKind::Prismatic => dq,
+                        JointKind::Fixed => 0.0,
+                        _ => {
+                            let origin = poses[joint.parent] * joint.origin;
+                            dq * (w - Point3::from(origin.translation.vector)).norm()
+                        }
+                    };
+                }
+                link = joint.parent;
+            }
+            worst = worst.max(bound);
+        }
+        worst
+    }
+
+    /// Peak |q̇| per trajectory column over all frames, rad/s.
+    pub fn peak_joint_speeds(&self) -> Vec<f64> {
+        self.joint_map
+            .columns
+            .iter()
+            .map(|&j| (0..self.frames()).map(|t| self.qdot_at(t)[j].abs()).fold(0.0, f64::max))
+            .collect()
+    }
+}
+
+/// Buffers for [`Scene::stopping_footprint`], so that a sweep allocates nothing.
+pub struct SweepScratch {
+    stopped: Vec<f64>,
+    q: Vec<f64>,
+    poses: Vec<Isometry3<f64>>,
+}
+
+impl SweepScratch {
+    pub fn new(scene: &Scene) -> SweepScratch {
+        SweepScratch {
+            stopped: vec![0.0; scene.joint_count()],
+            q: vec![0.0; scene.joint_count()],
+            poses: vec![Isometry3::identity(); scene.robot.links.len()],
+        }
+    }
+}
+
+/// Velocity per frame and item as the larger of the backward and forward differences
+/// (a central difference reads zero at a turning point, where the arm is often
+/// closest to people: not conservative). `pos` is `[t * per_frame + i]`.
+fn larger_differences(
+    pos: &[Point3<f64>],
+    per_frame: usize,
+    frames: usize,
+    dt: f64,
+    neighbours: &(dyn Fn(usize) -> (Option<usize>, Option<usize>) + Sync),
+) -> Vec<Vector3<f64>> {
+    let mut vel = vec![Vector3::zeros(); frames * per_frame];
+    vel.par_chunks_mut(per_frame).enumerate().for_each(|(t, out)| {
+        let (prev, next) = neighbours(t);
+        for (i, o) in out.iter_mut().enumerate() {
+            let here = pos[t * per_frame + i];
+            let back = prev.map(|p| (here - pos[p * per_frame + i]) / dt).unwrap_or_else(Vector3::zeros);
+            let fwd = next.map(|n| (pos[n * per_frame + i] - here) / dt).unwrap_or_else(Vector3::zeros);
+            *o = if fwd.norm_squared() > back.norm_squared() { fwd } else { back };
+        }
+    });
+    vel
+}
+
+/// `count` points area-weighted over all link surfaces, seeded and deterministic.
+pub fn sample_surface(robot: &Robot, count: usize, seed: u64) -> LinkPoints {
+    let mut cumulative = Vec::new();
+    let mut owners = Vec::new();
+    let mut total = 0.0;
+    for (l, link) in robot.links.iter().enumerate() {
+        for tri in 0..link.surface.triangles.len() {
+            let a = link.surface.triangle_area(tri);
+            if a > 0.0 {
+                total += a;
+                cumulative.push(total);
+                owners.push((l, tri));
+            }
+        }
+    }
+    let mut out = LinkPoints::default();
+    if owners.is_empty() {
+        return out;
+    }
+    let mut rng = SplitMix64::new(seed);
+    for _ in 0..count {
+        let u = rng.next_f64() * total;
+        let k = cumulative.partition_point(|&c| c <= u).min(owners.len() - 1);
+        let (l, tri) = owners[k];
+        let [a, b, c] = robot.links[l].surface.corners(tri);
+        // Uniform point in a triangle: fold the unit square onto it.
+        let (mut r1, mut r2) = (rng.next_f64(), rng.next_f64());
+        if r1 + r2 > 1.0 {
+            r1 = 1.0 - r1;
+            r2 = 1.0 - r2;
+        }
+        out.link.push(l as u32);
+        out.local.push(a + (b - a) * r1 + (c - a) * r2);
+    }
+    out
+}
+
+/// Footprint clouds above this size are thinned (and a warning given): they only
+/// serve rasterization and would otherwise grow with the inverse square of the cell.
+const MAX_FOOTPRINT_POINTS: usize = 200_000;
+
+/// Dense surface points at most `spacing_m` apart: each triangle subdivided until
+/// its edges are shorter than the spacing, then one point kept per spacing/2 voxel.
+fn footprint_cloud(robot: &Robot, spacing_m: f64, warnings: &mut Vec<String>) -> FootprintCloud {
+    let total_area: f64 = robot.links.iter().map(|l| l.surface.area()).sum();
+    let mut spacing = spacing_m;
+    // Roughly one point per (spacing/2)² of surface after voxel thinning.
+    let estimate = total_area / (spacing * spacing / 4.0);
+    if estimate > MAX_FOOTPRINT_POINTS as f64 {
+        spacing *= (estimate / MAX_FOOTPRINT_POINTS as f64).sqrt();
+        warnings.push(format!(
+            "the grid cell is fine for this robot's surface: footprints use points {:.1} mm apart, coarser than half a cell",
+            spacing * 1000.0
+        ));
+    }
+    let mut cloud = LinkPoints::default();
+    for (l, link) in robot.links.iter().enumerate() {
+        densify(&link.surface, spacing, l as u32, &mut cloud);
+    }
+    FootprintCloud { points: cloud }
+}
+
+fn densify(mesh: &TriMesh, spacing: f64, link: u32, out: &mut LinkPoints) {
+    let voxel = spacing / 2.0;
+    let mut seen = HashSet::new();
+    let mut keep = |p: Point3<f64>, out: &mut LinkPoints| {
+        let key = ((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64);
+        if seen.insert(key) {
+            out.link.push(link);
+            out.local.push(p);
+        }
+    };
+    for tri in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(tri);
+        let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+        let m = (longest / spacing).ceil().max(1.0) as usize;
+        for i in 0..=m {
+            for j in 0..=(m - i) {
+                let (u, v) = (i as f64 / m as f64, j as f64 / m as f64);
+                keep(a + (b - a) * u + (c - a) * v, out);
+            }
+        }
+    }
+}
+
+/// Joint values outside URDF limits are an error unless `allow_out_of_limits`.
+fn check_limits(robot: &Robot, cell: &Cell, map: &JointMap, path: &JointPath, warnings: &mut Vec<String>) -> Result<(), InputError> {
+    let allow = cell.file.robot.allow_out_of_limits;
+    let wp = &cell.waypoints;
+    let outside = |j: usize, v: f64| robot.joints[j].limits.is_some_and(|(lo, hi)| v < lo - 1e-9 || v > hi + 1e-9);
+    let describe = |j: usize, v: f64| {
+        let (lo, hi) = robot.joints[j].limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        format!("joint `{}` = {v} is outside its URDF limits [{lo}, {hi}]", robot.joints[j].name)
+    };
+    let mut report = |file: &std::path::Path, key: String, msg: String| -> Result<(), InputError> {
+        if allow {
+            warnings.push(format!("{key}: {msg} (allowed by `robot.allow_out_of_limits`)"));
+            Ok(())
+        } else {
+            Err(InputError::new(file, key, format!("{msg}; fix the value or set `robot.allow_out_of_limits: true`")))
+        }
+    };
+    for (name, v) in &cell.file.robot.hold {
+        if let Some(j) = robot.joint_index(name) {
+            if outside(j, *v) {
+                report(&cell.path, format!("robot.hold.{name}"), describe(j, *v))?;
+            }
+        }
+    }
+    for (k, row) in wp.q.iter().enumerate() {
+        for (c, &j) in map.columns.iter().enumerate() {
+            if outside(j, row[c]) {
+                let key = if wp.key == "trajectory.csv" { format!("{} (row {})", wp.key, k + 1) } else { format!("{}[{k}]", wp.key) };
+                report(&wp.source, key, describe(j, row[c]))?;
+                break;
+            }
+        }
+    }
+    // A cubic spline can overshoot between waypoints that are inside the limits.
+    let mut row = vec![0.0; path.joint_count()];
+    for t in path.frame_times(cell.file.trajectory.frames) {
+        path.sample(t, &mut row);
+        for (c, &j) in map.columns.iter().enumerate() {
+            if outside(j, row[c]) {
+                return report(&cell.path, "trajectory.interpolation".into(), format!("between waypoints at t = {t:.3} s, {}", describe(j, row[c])));
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,226 @@
+//! The joint trajectory: interpolation between waypoints and frame times.
+
+use crate::cell::{Interpolation, Waypoints};
+
+/// A joint-space path through the waypoints, evaluable at any time of the cycle.
+#[derive(Debug, Clone)]
+pub struct JointPath {
+    times_s: Vec<f64>,
+    /// `values[joint][k]`: the waypoint values per joint.
+    values: Vec<Vec<f64>>,
+    /// Spline second derivatives per joint and knot (empty for linear).
+    second: Vec<Vec<f64>>,
+    pub cycle: bool,
+}
+
+impl JointPath {
+    pub fn new(wp: &Waypoints, interpolation: Interpolation) -> JointPath {
+        let n_joints = wp.joints.len();
+        let values: Vec<Vec<f64>> = (0..n_joints).map(|j| wp.q.iter().map(|row| row[j]).collect()).collect();
+        let cycle = wp.is_cycle();
+        let second = match interpolation {
+            Interpolation::Linear => Vec::new(),
+            Interpolation::Cubic => values.iter().map(|y| spline_second_derivatives(&wp.times_s, y, cycle)).collect(),
+        };
+        JointPath { times_s: wp.times_s.clone(), values, second, cycle }
+    }
+
+    pub fn start_s(&self) -> f64 {
+        self.times_s[0]
+    }
+    pub fn duration_s(&self) -> f64 {
+        self.times_s[self.times_s.len() - 1] - self.times_s[0]
+    }
+    pub fn joint_count(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Frame times: `N` frames uniform over the cycle (a cycle's last waypoint is its
+    /// first, so it is not repeated: `t_k = t_0 + k·T/N`); an open path includes both
+    /// ends (`t_k = t_0 + k·T/(N−1)`).
+    pub fn frame_times(&self, frames: usize) -> Vec<f64> {
+        let (t0, span) = (self.start_s(), self.duration_s());
+        let step = if self.cycle { span / frames as f64 } else { span / (frames - 1) as f64 };
+        (0..frames).map(|k| t0 + k as f64 * step).collect()
+    }
+
+    /// Joint values at time `t_s` into `out` (one per trajectory joint).
+    pub fn sample(&self, t_s: f64, out: &mut [f64]) {
+        let ts = &self.times_s;
+        let t = t_s.clamp(ts[0], ts[ts.len() - 1]);
+        // Interval i with ts[i] <= t <= ts[i+1].
+        let i = match ts.partition_point(|&x| x <= t) {
+            0 => 0,
+            p => (p - 1).min(ts.len() - 2),
+        };
+        let h = ts[i + 1] - ts[i];
+        let (a, b) = ((ts[i + 1] - t) / h, (t - ts[i]) / h);
+        for (j, o) in out.iter_mut().enumerate() {
+            let y = &self.values[j];
+            *o = a * y[i] + b * y[i + 1];
+            if let Some(m) = self.second.get(j) {
+                *o += ((a * a * a - a) * m[i] + (b * b * b - b) * m[i + 1]) * h * h / 6.0;
+            }
+        }
+    }
+}
+
+/// Second derivatives of the C² cubic spline through (t, y): natural ends for an
+/// open path (zero curvature at both ends), periodic for a cycle (y[last] = y[0]).
+fn spline_second_derivatives(t: &[f64], y: &[f64], cycle: bool) -> Vec<f64> {
+    let n = t.len();
+    let h: Vec<f64> = (0..n - 1).map(|i| t[i + 1] - t[i]).collect();
+    let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    if !cycle {
+        let mut m = vec![0.0; n];
+        if n < 3 {
+            return m;
+        }
+        // Tridiagonal system for the interior knots 1..n-2 (Thomas algorithm).
+        let k = n - 2;
+        let mut diag: Vec<f64> = (0..k).map(|i| 2.0 * (h[i] + h[i + 1])).collect();
+        let mut rhs: Vec<f64> = (0..k).map(|i| 6.0 * (slope[i + 1] - slope[i])).collect();
+        for i in 1..k {
+            let w = h[i] / diag[i - 1];
+            diag[i] -= w * h[i];
+            rhs[i] -= w * rhs[i - 1];
+        }
+        m[k] = rhs[k - 1] / diag[k - 1];
+        for i in (0..k - 1).rev() {
+            m[i + 1] = (rhs[i] - h[i + 1] * m[i + 2]) / diag[i];
+        }
+        return m;
+    }
+    // Periodic: unknowns m_0..m_{p-1}, p = n-1 intervals, m_p = m_0.
+    let p = n - 1;
+    let prev = |i: usize| (i + p - 1) % p;
+    let sub: Vec<f64> = (0..p).map(|i| h[prev(i)]).collect();
+    let diag: Vec<f64> = (0..p).map(|i| 2.0 * (h[prev(i)] + h[i])).collect();
+    let sup: Vec<f64> = h.clone();
+    let rhs: Vec<f64> = (0..p).map(|i| 6.0 * (slope[i] - slope[prev(i)])).collect();
+    let mut m = solve_cyclic_tridiagonal(&sub, &diag, &sup, &rhs);
+    m.push(m[0]);
+    m
+}
+
+/// Solves a cyclic tridiagonal system: row i has `sub[i]` at column i−1, `diag[i]` at
+/// i and `sup[i]` at i+1, columns taken modulo the size. Dense elimination for tiny
+/// systems (where the cyclic corners coincide with the band), Sherman–Morrison
+/// otherwise.
+fn solve_cyclic_tridiagonal(sub: &[f64], diag: &[f64], sup: &[f64], rhs: &[f64]) -> Vec<f64> {
+    let p = diag.len();
+    if p <= 3 {
+        let mut a = vec![vec![0.0; p + 1]; p];
+        for i in 0..p {
+            a[i][(i + p - 1) % p] += sub[i];
+            a[i][i] += diag[i];
+            a[i][(i + 1) % p] += sup[i];
+            a[i][p] = rhs[i];
+        }
+        for c in 0..p {
+            let pivot = (c..p).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs())).unwrap_or(c);
+            a.swap(c, pivot);
+            for r in 0..p {
+                if r != c && a[c][c] != 0.0 {
+                    let f = a[r][c] / a[c][c];
+                    for k in c..=p {
+                        a[r][k] -= f * a[c][k];
+                    }
+                }
+            }
+        }
+        return (0..p).map(|i| if a[i][i] != 0.0 { a[i][p] / a[i][i] } else { 0.0 }).collect();
+    }
+    // A = B + u vᵀ with u = (γ, 0.., sup[p-1]), v = (1, 0.., sub[0]/γ).
+    let gamma = -diag[0];
+    let mut b = diag.to_vec();
+    b[0] -= gamma;
+    b[p - 1] -= sup[p - 1] * sub[0] / gamma;
+    let x = solve_tridiagonal(sub, &b, sup, rhs);
+    let mut u = vec![0.0; p];
+    u[0] = gamma;
+    u[p - 1] = sup[p - 1];
+    let z = solve_tridiagonal(sub, &b, sup, &u);
+    let v_dot = |w: &[f64]| w[0] + sub[0] / gamma * w[p - 1];
+    let factor = v_dot(&x) / (1.0 + v_dot(&z));
+    x.iter().zip(&z).map(|(xi, zi)| xi - factor * zi).collect()
+}
+
+fn solve_tridiagonal(sub: &[f64], diag: &[f64], sup: &[f64], rhs: &[f64]) -> Vec<f64> {
+    let p = diag.len();
+    let mut c = vec![0.0; p];
+    let mut d = vec![0.0; p];
+    c[0] = sup[0] / diag[0];
+    d[0] = rhs[0] / diag[0];
+    for i in 1..p {
+        let den = diag[i] - sub[i] * c[i - 1];
+        c[i] = sup[i] / den;
+        d[i] = (rhs[i] - sub[i] * d[i - 1]) / den;
+    }
+    let mut x = vec![0.0; p];
+    x[p - 1] = d[p - 1];
+    for i in (0..p - 1).rev() {
+        x[i] = d[i] - c[i] * x[i + 1];
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn wp(times: &[f64], q: &[f64]) -> Waypoints {
+        Waypoints {
+            joints: vec!["j".into()],
+            times_s: times.to_vec(),
+            q: q.iter().map(|x| vec![*x]).collect(),
+            source: PathBuf::new(),
+            key: String::new(),
+        }
+    }
+
+    #[test]
+    fn linear_passes_through_waypoints_and_midpoints() {
+        let p = JointPath::new(&wp(&[0.0, 1.0, 3.0], &[0.0, 1.0, -1.0]), Interpolation::Linear);
+        let mut out = [0.0];
+        p.sample(0.5, &mut out);
+        assert!((out[0] - 0.5).abs() < 1e-12);
+        p.sample(2.0, &mut out);
+        assert!(out[0].abs() < 1e-12);
+        assert_eq!(p.frame_times(3), vec![0.0, 1.5, 3.0]);
+    }
+
+    #[test]
+    fn cubic_interpolates_and_reproduces_a_cubic_free_spline() {
+        // Natural spline through samples of a line is the line itself.
+        let p = JointPath::new(&wp(&[0.0, 1.0, 2.5, 4.0], &[1.0, 3.0, 6.0, 9.0]), Interpolation::Cubic);
+        let mut out = [0.0];
+        for t in [0.0, 0.3, 1.0, 1.7, 2.5, 3.9] {
+            p.sample(t, &mut out);
+            assert!((out[0] - (1.0 + 2.0 * t)).abs() < 1e-12, "t={t}");
+        }
+    }
+
+    #[test]
+    fn periodic_spline_is_smooth_across_the_seam() {
+        let times = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let q = [0.0, 1.0, 0.0, -1.0, 0.0];
+        let p = JointPath::new(&wp(&times, &q), Interpolation::Cubic);
+        assert!(p.cycle);
+        let mut a = [0.0];
+        let mut b = [0.0];
+        let eps = 1e-6;
+        // Slope just after the start equals slope just before the end.
+        p.sample(eps, &mut a);
+        p.sample(4.0 - eps, &mut b);
+        let slope_start = a[0] / eps;
+        let slope_end = -b[0] / eps;
+        assert!((slope_start - slope_end).abs() < 1e-4, "{slope_start} vs {slope_end}");
+        for (t, y) in times.iter().zip(q) {
+            p.sample(*t, &mut a);
+            assert!((a[0] - y).abs() < 1e-12);
+        }
+        assert_eq!(p.frame_times(4), vec![0.0, 1.0, 2.0, 3.0]);
+    }
+}
