@@ -1,0 +1,128 @@
+//! Real robots from `shared/robots` load with all their geometry.
+
+mod common;
+
+use riskrl::cell::GeometryKind;
+use riskrl::mesh::parse_mesh;
+use riskrl::robot::{Robot, resolve_uri};
+
+fn load(rel: &str, kind: GeometryKind) -> Robot {
+    let p = common::shared().join("robots").join(rel);
+    Robot::from_urdf_file(&p, kind, u64::MAX, &p).unwrap_or_else(|e| panic!("{rel} ({kind:?}): {e}"))
+}
+
+#[test]
+fn ur5e_collision_stl_and_visual_collada_load_for_every_link() {
+    let col = load("ur5e/ur5e.urdf", GeometryKind::Collision);
+    let vis = load("ur5e/ur5e.urdf", GeometryKind::Visual);
+    assert!(col.warnings.is_empty() && vis.warnings.is_empty(), "{:?} {:?}", col.warnings, vis.warnings);
+    for name in ["base_link_inertia", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"] {
+        let (c, v) = (&col.links[col.link_index(name).unwrap()], &vis.links[vis.link_index(name).unwrap()]);
+        let (ac, av) = (c.surface.area(), v.surface.area());
+        assert!(ac > 0.005 && av > 0.005, "{name}: areas {ac} {av}");
+        // The visual and collision meshes describe the same link: similar surface.
+        assert!(av / ac > 0.5 && av / ac < 2.0, "{name}: visual {av} m² vs collision {ac} m²");
+        // Both are placed in the link frame: their bounding boxes agree within 5 mm.
+        let bounds = |m: &riskrl::mesh::TriMesh| {
+            m.vertices.iter().fold((nalgebra::Vector3::repeat(f64::MAX), nalgebra::Vector3::repeat(f64::MIN)), |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)))
+        };
+        let ((cl, ch), (vl, vh)) = (bounds(&c.surface), bounds(&v.surface));
+        assert!((cl - vl).amax() < 0.005 && (ch - vh).amax() < 0.005, "{name}: collision {cl:?}..{ch:?} vs visual {vl:?}..{vh:?}");
+    }
+    assert!((col.moved_mass_kg() - 17.7).abs() < 1e-9);
+    assert_eq!(col.movable_joint_names().len(), 6);
+}
+
+#[test]
+fn relative_mesh_paths_resolve_too() {
+    let a = load("ur5e/ur5e_relpath.urdf", GeometryKind::Collision);
+    let b = load("ur5e/ur5e.urdf", GeometryKind::Collision);
+    for (la, lb) in a.links.iter().zip(&b.links) {
+        assert_eq!(la.surface.triangles.len(), lb.surface.triangles.len(), "{}", la.name);
+    }
+}
+
+#[test]
+fn panda_meshes_and_primitives_with_mimic_fingers() {
+    let col = load("panda/panda.urdf", GeometryKind::Collision);
+    let vis = load("panda/panda.urdf", GeometryKind::Visual);
+    assert!(col.warnings.is_empty() && vis.warnings.is_empty());
+    // The *_sc links carry only primitive collision geometry (capsules of spheres and cylinders).
+    let sc = &col.links[col.link_index("panda_link1_sc").unwrap()];
+    assert!(sc.surface.area() > 0.1, "{}", sc.surface.area());
+    let finger = col.joint_index("panda_finger_joint2").unwrap();
+    assert_eq!(col.joints[finger].mimic.map(|m| m.leader), col.joint_index("panda_finger_joint1"));
+    for l in ["panda_link0", "panda_link3", "panda_link7", "panda_hand"] {
+        assert!(col.links[col.link_index(l).unwrap()].surface.area() > 0.01, "{l}");
+        assert!(vis.links[vis.link_index(l).unwrap()].surface.area() > 0.01, "{l}");
+    }
+    // This franka_description has no <inertial>: `moving_mass: auto` must be refused.
+    assert_eq!(col.moved_mass_kg(), 0.0);
+}
+
+#[test]
+fn ascii_stl_fixture_reads_as_ascii() {
+    let p = common::shared().join("robots/_mesh_fixtures/puma560_link2_ascii.stl");
+    let bytes = std::fs::read(&p).unwrap();
+    let facets = String::from_utf8_lossy(&bytes).matches("facet normal").count();
+    let m = parse_mesh(&bytes, &p).expect("ASCII STL");
+    assert_eq!(m.triangles.len(), facets);
+    assert!(m.area() > 0.0);
+}
+
+#[test]
+fn xacro_is_refused_with_a_hint() {
+    let xacro = common::shared().join("robots/ur5e/xacro_source/urdf/ur.urdf.xacro");
+    let err = Robot::from_urdf_file(&xacro, GeometryKind::Collision, u64::MAX, &xacro).unwrap_err();
+    assert!(err.message.contains("xacro"), "{err}");
+}
+
+#[test]
+fn package_uris_search_upward() {
+    let dir = common::shared().join("robots/ur5e");
+    let p = resolve_uri("package://ur_description/meshes/ur5e/collision/base.stl", &dir).unwrap();
+    assert!(p.is_file());
+    // From a folder below the package's parent the upward search still finds it.
+    let deeper = dir.join("ur_description/meshes");
+    assert!(resolve_uri("package://ur_description/meshes/ur5e/collision/base.stl", &deeper).is_ok());
+    // A URDF kept inside its package: `package://<pkg>/...` where a folder is named <pkg>.
+    assert!(resolve_uri("package://ur_description/meshes/ur5e/collision/base.stl", &dir.join("ur_description/config")).is_ok());
+    // The bare form: `package://meshes/...` relative to a folder holding `meshes/`.
+    assert!(resolve_uri("package://meshes/ur5e/collision/base.stl", &dir.join("ur_description")).is_ok());
+    let missing = resolve_uri("package://nope/x.stl", &dir).unwrap_err();
+    assert!(missing.contains("nope/x.stl"));
+}
+
+#[test]
+fn broken_mesh_is_an_error_naming_the_file_unless_the_other_kind_loads() {
+    let d = common::scratch_dir("broken_mesh");
+    std::fs::write(d.join("bad.stl"), b"solid x\nthis is not a mesh\n").unwrap();
+    let urdf = |with_visual: bool| {
+        format!(
+            r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="bad.stl"/></geometry></collision>{}</link>
+            <link name="b"/><joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>"#,
+            if with_visual { r#"<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual>"# } else { "" }
+        )
+    };
+    std::fs::write(d.join("r1.urdf"), urdf(false)).unwrap();
+    let e = Robot::from_urdf_file(&d.join("r1.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap_err();
+    assert!(e.to_string().contains("bad.stl"), "{e}");
+    std::fs::write(d.join("r2.urdf"), urdf(true)).unwrap();
+    let r = Robot::from_urdf_file(&d.join("r2.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap();
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    assert!(r.warnings[0].contains("bad.stl") && r.warnings[0].contains("visual"));
+    assert!((r.links[0].surface.area() - 0.06).abs() < 1e-9);
+}
+
+#[test]
+fn mesh_scale_is_applied() {
+    let d = common::scratch_dir("mesh_scale");
+    let stl = common::shared().join("robots/ur5e/ur_description/meshes/ur5e/collision/base.stl");
+    let plain = format!(r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{}"/></geometry></collision></link></robot>"#, stl.display());
+    let scaled = format!(r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{}" scale="2 2 2"/></geometry></collision></link></robot>"#, stl.display());
+    std::fs::write(d.join("p.urdf"), plain).unwrap();
+    std::fs::write(d.join("s.urdf"), scaled).unwrap();
+    let a = Robot::from_urdf_file(&d.join("p.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap().links[0].surface.area();
+    let b = Robot::from_urdf_file(&d.join("s.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap().links[0].surface.area();
+    assert!((b / a - 4.0).abs() < 1e-6);
+}
