@@ -790,20 +790,25 @@ fn find_non_finite(v: &serde_norway::Value, at: String) -> Option<String> {
     }
 }
 
-/// Turns serde's "unknown field `x`, expected one of `a`, `b`" into a message with
-/// a "did you mean" hint; other messages pass through.
+/// Turns serde's "unknown field `x`, expected one of `a`, `b`" (and the same for enum
+/// variants) into a message with a "did you mean" hint; other messages pass through.
 fn explain_serde_error(msg: &str) -> String {
-    let Some(rest) = msg.strip_prefix("unknown field `") else {
+    let (what, rest) = if let Some(r) = msg.strip_prefix("unknown field `") {
+        ("key", r)
+    } else if let Some(r) = msg.strip_prefix("unknown variant `") {
+        ("value", r)
+    } else {
         return msg.to_string();
     };
     let Some((word, expected)) = rest.split_once('`') else {
         return msg.to_string();
     };
     let candidates: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    let allowed = candidates.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ");
     match did_you_mean(word, candidates.iter().copied()) {
-        Some(best) => format!("unknown key `{word}` (did you mean `{best}`?)"),
-        None if candidates.is_empty() => format!("unknown key `{word}`"),
-        None => format!("unknown key `{word}`; the keys allowed here are {}", candidates.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")),
+        Some(best) => format!("unknown {what} `{word}` (did you mean `{best}`?)"),
+        None if candidates.is_empty() => format!("unknown {what} `{word}`"),
+        None => format!("unknown {what} `{word}`; allowed here: {allowed}"),
     }
 }
 

@@ -19,6 +19,10 @@ use crate::trajectory::JointPath;
 /// Robot points slower than this cannot strike or clamp (DESIGN §4.2), m/s.
 pub const MIN_HAZARD_SPEED_MPS: f64 = 0.01;
 
+/// No robot point travels this far while stopping unless the stopping data are
+/// wrong (a hundred metres is beyond any robot's reach), m.
+pub const MAX_STOP_TRAVEL_M: f64 = 100.0;
+
 /// Points sampled on the robot surface, each on one link, in that link's frame.
 #[derive(Debug, Clone, Default)]
 pub struct LinkPoints {
@@ -271,17 +275,27 @@ impl Scene {
                 g
             })
             .collect();
-        let swept: Vec<(BitGrid, f64)> = (0..n_frames)
+        let swept: Vec<(BitGrid, f64, f64)> = (0..n_frames)
             .into_par_iter()
             .map(|t| {
                 let mut scratch = SweepScratch::new(&scene);
                 let mut g = BitGrid::for_grid(&scene.grid);
-                let ts = scene.stopping_footprint(t, 1.0, &mut scratch, &mut g);
-                (g, ts)
+                let (ts, travel) = scene.stopping_footprint(t, 1.0, &mut scratch, &mut g);
+                (g, ts, travel)
             })
             .collect();
+        if let Some((t, (_, _, travel))) = swept.iter().enumerate().find(|(_, s)| s.2 > MAX_STOP_TRAVEL_M) {
+            return Err(InputError::new(
+                &cell.path,
+                "robot.stopping",
+                format!(
+                    "at t = {:.3} s the robot would travel up to {travel:.3e} m before it stops; the stopping data (or the trajectory's speeds) cannot be right",
+                    scene.times_s[t]
+                ),
+            ));
+        }
         scene.ro = ro;
-        for (t, (g, ts)) in swept.into_iter().enumerate() {
+        for (t, (g, ts, _)) in swept.into_iter().enumerate() {
             scene.stop_time_s[t] = ts;
             scene.sro.push(g);
         }
@@ -302,13 +316,15 @@ impl Scene {
     /// The stopping footprint of frame `t` with the robot at `speed_ratio` of its
     /// programmed speed: all links swept along the joint-space line from the pose to
     /// the stopped pose, sampled so that no point moves more than one cell between
-    /// samples. Adds to `out`; returns the stop time T_s, s.
-    pub fn stopping_footprint(&self, t: usize, speed_ratio: f64, scratch: &mut SweepScratch, out: &mut BitGrid) -> f64 {
+    /// samples. Adds to `out`; returns the stop time T_s (s) and the bound of any
+    /// point's travel (m). Absurd travels (over [`MAX_STOP_TRAVEL_M`]) are swept
+    /// coarsely; [`Scene::build`] refuses them as bad stopping data.
+    pub fn stopping_footprint(&self, t: usize, speed_ratio: f64, scratch: &mut SweepScratch, out: &mut BitGrid) -> (f64, f64) {
         let q = self.q_at(t);
         let stop_time = self.stopping.stop(&self.robot, q, self.qdot_at(t), speed_ratio, &mut scratch.stopped);
         let poses = self.poses_at(t);
         let travel_m = self.max_point_travel_bound(poses, q, &scratch.stopped);
-        let samples = (travel_m / self.grid.cell_m).ceil().max(1.0) as usize;
+        let samples = (travel_m.min(MAX_STOP_TRAVEL_M) / self.grid.cell_m).ceil().max(1.0) as usize;
         for s in 0..=samples {
             let f = s as f64 / samples as f64;
             for (j, v) in scratch.q.iter_mut().enumerate() {
@@ -317,7 +333,7 @@ impl Scene {
             link_poses(&self.robot, &self.base, &scratch.q, &mut scratch.poses);
             self.mark_footprint(&scratch.poses, out);
         }
-        stop_time
+        (stop_time, travel_m)
     }
 
     /// An upper bound of how far any surface point moves between joint values `a`
