@@ -158,3 +158,53 @@ mod tests {
         assert!((point_segment_distance([0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
     }
 }
+
+/// Triangles (index triples) covering a simple polygon, by ear clipping. O(n²), for
+/// the handful of corners a floor polygon has.
+pub fn triangulate_polygon(poly: &[FloorPoint]) -> Vec<[usize; 3]> {
+    let ccw = polygon_area(poly) > 0.0;
+    let mut idx: Vec<usize> = if ccw { (0..poly.len()).collect() } else { (0..poly.len()).rev().collect() };
+    let mut out = Vec::with_capacity(poly.len().saturating_sub(2));
+    let mut guard = 0;
+    while idx.len() > 3 && guard < 10 * poly.len() * poly.len() {
+        guard += 1;
+        let n = idx.len();
+        let ear = (0..n).find(|&i| {
+            let (a, b, c) = (poly[idx[(i + n - 1) % n]], poly[idx[i]], poly[idx[(i + 1) % n]]);
+            if cross(a, b, c) <= 0.0 {
+                return false;
+            }
+            // No other corner inside the candidate ear.
+            idx.iter().all(|&k| {
+                let p = poly[k];
+                if p == a || p == b || p == c {
+                    return true;
+                }
+                !(cross(a, b, p) >= 0.0 && cross(b, c, p) >= 0.0 && cross(c, a, p) >= 0.0)
+            })
+        });
+        let Some(i) = ear else { break };
+        out.push([idx[(i + n - 1) % n], idx[i], idx[(i + 1) % n]]);
+        idx.remove(i);
+    }
+    if idx.len() == 3 {
+        out.push([idx[0], idx[1], idx[2]]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod triangulation_tests {
+    use super::*;
+
+    #[test]
+    fn l_shape_triangulates_to_its_area() {
+        let l = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]];
+        for poly in [l.to_vec(), l.iter().rev().copied().collect()] {
+            let tris = triangulate_polygon(&poly);
+            assert_eq!(tris.len(), 4);
+            let area: f64 = tris.iter().map(|t| polygon_area(&[poly[t[0]], poly[t[1]], poly[t[2]]]).abs()).sum();
+            assert!((area - 3.0).abs() < 1e-12);
+        }
+    }
+}

@@ -192,3 +192,200 @@ mod tests {
         assert_eq!(a.iter_set().count(), a.count());
     }
 }
+
+/// Squared Euclidean distance transform, in cells², of the set cells of `seeds`:
+/// for every cell the squared distance between its centre and the nearest seed cell's
+/// centre (`f64::INFINITY` when there is no seed). Two 1-D passes of the lower
+/// envelope of parabolas (Felzenszwalb & Huttenlocher 2012), O(cells).
+pub fn squared_distance_transform(seeds: &BitGrid, out: &mut Vec<f64>, scratch: &mut DistanceScratch) {
+    let (nx, ny) = (seeds.nx, seeds.ny);
+    out.clear();
+    out.resize(nx * ny, f64::INFINITY);
+    for i in 0..nx * ny {
+        if seeds.get_index(i) {
+            out[i] = 0.0;
+        }
+    }
+    scratch.ensure(nx.max(ny));
+    for x in 0..nx {
+        for y in 0..ny {
+            scratch.f[y] = out[y * nx + x];
+        }
+        scratch.transform(ny);
+        for y in 0..ny {
+            out[y * nx + x] = scratch.d[y];
+        }
+    }
+    for y in 0..ny {
+        scratch.f[..nx].copy_from_slice(&out[y * nx..(y + 1) * nx]);
+        scratch.transform(nx);
+        out[y * nx..(y + 1) * nx].copy_from_slice(&scratch.d[..nx]);
+    }
+}
+
+/// Work buffers of the distance transform, reused across calls.
+#[derive(Debug, Default, Clone)]
+pub struct DistanceScratch {
+    f: Vec<f64>,
+    d: Vec<f64>,
+    v: Vec<usize>,
+    z: Vec<f64>,
+}
+
+impl DistanceScratch {
+    fn ensure(&mut self, n: usize) {
+        if self.f.len() < n {
+            self.f.resize(n, 0.0);
+            self.d.resize(n, 0.0);
+            self.v.resize(n, 0);
+            self.z.resize(n + 1, 0.0);
+        }
+    }
+
+    /// 1-D squared distance transform of `f[..n]` into `d[..n]`.
+    fn transform(&mut self, n: usize) {
+        let (f, d, v, z) = (&self.f, &mut self.d, &mut self.v, &mut self.z);
+        let mut k = 0usize;
+        let mut any = false;
+        for q in 0..n {
+            if f[q].is_finite() {
+                if !any {
+                    v[0] = q;
+                    z[0] = f64::NEG_INFINITY;
+                    z[1] = f64::INFINITY;
+                    any = true;
+                    continue;
+                }
+                loop {
+                    let p = v[k];
+                    let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
+                    if s <= z[k] && k > 0 {
+                        k -= 1;
+                        continue;
+                    }
+                    if s <= z[k] {
+                        // k == 0 and the new parabola dominates everywhere to the left.
+                        v[0] = q;
+                        z[0] = f64::NEG_INFINITY;
+                        z[1] = f64::INFINITY;
+                        break;
+                    }
+                    k += 1;
+                    v[k] = q;
+                    z[k] = s;
+                    z[k + 1] = f64::INFINITY;
+                    break;
+                }
+            }
+        }
+        if !any {
+            d[..n].fill(f64::INFINITY);
+            return;
+        }
+        let mut k = 0usize;
+        for q in 0..n {
+            while z[k + 1] < q as f64 {
+                k += 1;
+            }
+            let p = v[k];
+            let dq = q as f64 - p as f64;
+            d[q] = dq * dq + f[p];
+        }
+    }
+}
+
+#[cfg(test)]
+mod distance_tests {
+    use super::*;
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let mut g = BitGrid::new(13, 9);
+        for (x, y) in [(0, 0), (7, 3), (12, 8), (5, 7)] {
+            g.set(x, y);
+        }
+        let mut out = Vec::new();
+        squared_distance_transform(&g, &mut out, &mut DistanceScratch::default());
+        for y in 0..9 {
+            for x in 0..13 {
+                let want = g.iter_set().map(|(sx, sy)| ((sx as f64 - x as f64).powi(2) + (sy as f64 - y as f64).powi(2))).fold(f64::INFINITY, f64::min);
+                assert_eq!(out[y * 13 + x], want, "({x},{y})");
+            }
+        }
+        let empty = BitGrid::new(4, 4);
+        squared_distance_transform(&empty, &mut out, &mut DistanceScratch::default());
+        assert!(out.iter().all(|d| d.is_infinite()));
+    }
+}
+
+/// Cells a floor segment passes through, as a 4-connected supercover: where the
+/// segment crosses a cell corner exactly, both side cells are taken, so nothing can
+/// slip through diagonally. Parts outside the grid are skipped.
+pub fn rasterize_segment_supercover(grid: &Grid, a: FloorPoint, b: FloorPoint, out: &mut BitGrid) {
+    let to_cells = |p: FloorPoint| [(p[0] - grid.origin_m[0]) / grid.cell_m, (p[1] - grid.origin_m[1]) / grid.cell_m];
+    let (pa, pb) = (to_cells(a), to_cells(b));
+    let mut mark = |x: i64, y: i64| {
+        if x >= 0 && y >= 0 && (x as usize) < grid.nx && (y as usize) < grid.ny {
+            out.set(x as usize, y as usize);
+        }
+    };
+    // A point on the far edge of the grid belongs to the last cell.
+    let cell_index = |v: f64, n: usize| -> i64 { if v >= n as f64 && v <= n as f64 + 1e-9 { n as i64 - 1 } else { v.floor() as i64 } };
+    let (mut x, mut y) = (cell_index(pa[0], grid.nx), cell_index(pa[1], grid.ny));
+    let (xe, ye) = (cell_index(pb[0], grid.nx), cell_index(pb[1], grid.ny));
+    let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
+    let (sx, sy) = (if dx > 0.0 { 1 } else { -1 }, if dy > 0.0 { 1 } else { -1 });
+    let next_boundary = |p: f64, cell: i64, step: i64| if step > 0 { (cell + 1) as f64 - p } else { p - cell as f64 };
+    let mut t_max_x = if dx != 0.0 { next_boundary(pa[0], x, sx) / dx.abs() } else { f64::INFINITY };
+    let mut t_max_y = if dy != 0.0 { next_boundary(pa[1], y, sy) / dy.abs() } else { f64::INFINITY };
+    let t_dx = if dx != 0.0 { 1.0 / dx.abs() } else { f64::INFINITY };
+    let t_dy = if dy != 0.0 { 1.0 / dy.abs() } else { f64::INFINITY };
+    mark(x, y);
+    let steps = (xe - x).abs() + (ye - y).abs();
+    for _ in 0..steps {
+        if (t_max_x - t_max_y).abs() < 1e-12 {
+            // Through a corner: take both neighbours, then the diagonal cell.
+            mark(x + sx, y);
+            mark(x, y + sy);
+            x += sx;
+            y += sy;
+            t_max_x += t_dx;
+            t_max_y += t_dy;
+        } else if t_max_x < t_max_y {
+            x += sx;
+            t_max_x += t_dx;
+        } else {
+            y += sy;
+            t_max_y += t_dy;
+        }
+        mark(x, y);
+        if x == xe && y == ye {
+            break;
+        }
+    }
+}
+
+#[cfg(test)]
+mod supercover_tests {
+    use super::*;
+
+    #[test]
+    fn diagonal_segment_is_four_connected() {
+        let g = Grid { origin_m: [0.0, 0.0], cell_m: 1.0, nx: 5, ny: 5 };
+        let mut out = BitGrid::for_grid(&g);
+        rasterize_segment_supercover(&g, [0.5, 0.5], [4.5, 4.5], &mut out);
+        // Every step from (i,i) to (i+1,i+1) passes a corner: both side cells are in.
+        for i in 0..4 {
+            assert!(out.get(i, i) && out.get(i + 1, i) && out.get(i, i + 1));
+        }
+        let mut shallow = BitGrid::for_grid(&g);
+        rasterize_segment_supercover(&g, [0.2, 0.3], [4.9, 2.1], &mut shallow);
+        let cells: Vec<_> = shallow.iter_set().collect();
+        // 4-connected: consecutive cells along x differ by one step.
+        for &(x, y) in &cells {
+            let n = cells.iter().filter(|&&(a, b)| (a as i64 - x as i64).abs() + (b as i64 - y as i64).abs() == 1).count();
+            assert!(n >= 1, "isolated cell ({x},{y}) in {cells:?}");
+        }
+        assert!(shallow.get(0, 0) && shallow.get(4, 2));
+    }
+}

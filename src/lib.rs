@@ -6,8 +6,10 @@
 //! [`kinematics`] for poses); the [`trajectory`] is resampled into the per-frame
 //! [`scene`], whose footprints live on [`grids`].
 
+pub mod access;
 pub mod body;
 pub mod cell;
+pub mod contact;
 pub mod error;
 pub mod geometry;
 pub mod grids;
