@@ -16,6 +16,7 @@ use serde::Deserialize;
 
 use crate::error::{InputError, did_you_mean};
 use crate::geometry::{FloorPoint, FloorRect, bounding_rect, polygon_defect};
+use crate::body::{BodyModel, BodyRegion, RegionOverride};
 use crate::limits::Iso13855Edition;
 
 /// The only schema version this build reads.
@@ -386,6 +387,9 @@ pub struct RiskSpec {
     pub matrix: MatrixSpec,
     #[serde(default = "default_body_model")]
     pub body_model: String,
+    /// Per-region changes to the body model, keyed by region id (`hand`, ...).
+    #[serde(default)]
+    pub body_overrides: BTreeMap<String, RegionOverride>,
 }
 
 fn default_acceptable() -> u8 {
@@ -398,9 +402,33 @@ fn default_body_model() -> String {
     "iso-ts-15066".into()
 }
 
+impl RiskSpec {
+    /// The body model with the cell's per-region overrides applied.
+    pub fn body_model(&self, path: &Path) -> Result<BodyModel, InputError> {
+        if self.body_model != "iso-ts-15066" {
+            return Err(InputError::new(path, "risk.body_model", format!("unknown body model `{}`; the one available is `iso-ts-15066`", self.body_model)));
+        }
+        let mut model = BodyModel::iso_ts_15066();
+        for (id, change) in &self.body_overrides {
+            let key = format!("risk.body_overrides.{id}");
+            let Some(region) = BodyRegion::from_id(id) else {
+                let hint = did_you_mean(id, BodyRegion::ALL.iter().map(|r| r.id())).map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default();
+                return Err(InputError::new(path, key, format!("unknown body region `{id}`{hint}")));
+            };
+            model = model.with_override(region, change).map_err(|e| InputError::new(path, format!("{key}.{}", e.field), e.to_string()))?;
+        }
+        Ok(model)
+    }
+}
+
 impl Default for RiskSpec {
     fn default() -> Self {
-        RiskSpec { acceptable: default_acceptable(), matrix: default_matrix(), body_model: default_body_model() }
+        RiskSpec {
+            acceptable: default_acceptable(),
+            matrix: default_matrix(),
+            body_model: default_body_model(),
+            body_overrides: BTreeMap::new(),
+        }
     }
 }
 
@@ -1018,10 +1046,7 @@ impl Validator<'_> {
                 }
             }
         }
-        if r.body_model != "iso-ts-15066" {
-            return Err(self.err("risk.body_model", format!("unknown body model `{}`; the one available is `iso-ts-15066`", r.body_model)));
-        }
-        Ok(())
+        r.body_model(self.path).map(|_| ())
     }
 
     fn measure_devices(&self, m: &MeasureDevices) -> Result<(), InputError> {

@@ -8,7 +8,7 @@
 //! Clamping between two robot links is not modelled.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d_f64::query::{Ray, RayCast};
+use parry3d_f64::query::Ray;
 use parry3d_f64::shape::{Cuboid, Cylinder, SharedShape, TriMesh};
 
 use crate::cell::{Component, ComponentShape};

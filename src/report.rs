@@ -1,0 +1,294 @@
+//! The assessment report: the JSON document of DESIGN §9 and its renderings as
+//! tables (comfy-table) and Markdown (for a design checklist).
+
+use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+use serde::Serialize;
+
+use crate::body::BodyRegion;
+use crate::cell::Cell;
+use crate::grids::BitGrid;
+use crate::limits::ContactType;
+use crate::risk::{Assessment, Check, Conditions, RiskModel, cycle_time_s};
+use crate::scene::Scene;
+
+/// `summary` of the JSON report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Highest risk level found, 0..5.
+    pub max_risk: u8,
+    /// Highest acceptable level (the cell's `risk.acceptable`).
+    pub acceptable_level: u8,
+    /// Number of hazards.
+    pub hazards: usize,
+    /// Hazards above the acceptable level.
+    pub unacceptable: usize,
+    /// Every risk acceptable and every check passed.
+    pub accepted: bool,
+    /// Mean over frames of the accessible share of the floor not covered by components.
+    pub haa_fraction: f64,
+    /// Cycle time with the speed limits in force, s.
+    pub cycle_time: f64,
+    /// Relative increase of the cycle time over the programmed one (0 = none).
+    pub cycle_time_increase: f64,
+    /// Σ over TCP zones of volume × active time, m³·s.
+    pub tcp_volume_time: f64,
+}
+
+/// One hazard of the JSON report.
+#[derive(Debug, Clone, Serialize)]
+pub struct HazardEntry {
+    pub area: String,
+    pub human: String,
+    pub region: BodyRegion,
+    pub link: String,
+    pub contact: ContactType,
+    pub contact_reason: String,
+    /// First and last frame of the run (the last is smaller when it wraps round a cycle).
+    pub frames: [usize; 2],
+    /// Times of those frames, s.
+    pub time: [f64; 2],
+    pub speed_mps: f64,
+    /// `null` where no speed is permissible (skull/forehead, face).
+    pub permissible_mps: Option<f64>,
+    pub severity: u8,
+    pub exposure: u8,
+    pub probability: u8,
+    pub avoidance: u8,
+    pub risk: u8,
+    /// Probability of contact PO of the worst point, 0..1.
+    pub po: f64,
+}
+
+/// The whole JSON report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub cell: String,
+    pub summary: Summary,
+    pub hazards: Vec<HazardEntry>,
+    pub measures: Vec<serde_json::Value>,
+    pub checks: Vec<Check>,
+}
+
+impl Report {
+    pub fn new(cell: &Cell, scene: &Scene, model: &RiskModel, cond: &Conditions, a: &Assessment, extra_checks: Vec<Check>) -> Report {
+        let times = &scene.times_s;
+        let hazards: Vec<HazardEntry> = a
+            .hazards
+            .iter()
+            .map(|h| {
+                let area = &model.areas[h.area];
+                HazardEntry {
+                    area: area.name.clone(),
+                    human: area.human.clone(),
+                    region: h.region,
+                    link: scene.robot.links[h.link].name.clone(),
+                    contact: h.contact,
+                    contact_reason: h.cause.describe(&cond.surfaces, h.region),
+                    frames: h.frames,
+                    time: [times[h.frames[0]], times[h.frames[1]]],
+                    speed_mps: h.worst.speed_mps,
+                    permissible_mps: h.worst.permissible_mps,
+                    severity: h.worst.severity,
+                    exposure: h.worst.exposure,
+                    probability: h.worst.probability,
+                    avoidance: h.worst.avoidance,
+                    risk: h.worst.level,
+                    po: h.worst.po,
+                }
+            })
+            .collect();
+        let unacceptable = hazards.iter().filter(|h| h.risk > model.acceptable).count();
+        let mut checks = vec![
+            Check {
+                id: "risks_acceptable",
+                passed: unacceptable == 0,
+                detail: if unacceptable == 0 {
+                    format!("every risk is at or below level {}", model.acceptable)
+                } else {
+                    format!("{unacceptable} of {} hazards are above level {} (highest {})", hazards.len(), model.acceptable, a.max_risk)
+                },
+            },
+            mhaa_check(model, scene, a),
+        ];
+        checks.extend(extra_checks);
+        let free = scene.wc.len() - scene.wc.count();
+        let haa_fraction = if free == 0 { 0.0 } else { a.haa.iter().map(|h| h.count() as f64 / free as f64).sum::<f64>() / a.haa.len() as f64 };
+        let ct = cycle_time_s(scene, &a.speed_ratio);
+        let ct0 = cycle_time_s(scene, &vec![1.0; scene.frames()]);
+        let accepted = checks.iter().all(|c| c.passed);
+        Report {
+            cell: cell.file.name.clone(),
+            summary: Summary {
+                max_risk: a.max_risk,
+                acceptable_level: model.acceptable,
+                hazards: hazards.len(),
+                unacceptable,
+                accepted,
+                haa_fraction,
+                cycle_time: ct,
+                cycle_time_increase: if ct0 > 0.0 { ct / ct0 - 1.0 } else { 0.0 },
+                tcp_volume_time: 0.0,
+            },
+            hazards,
+            measures: Vec::new(),
+            checks,
+        }
+    }
+}
+
+fn mhaa_check(model: &RiskModel, scene: &Scene, a: &Assessment) -> Check {
+    if model.mandatory.is_empty() {
+        return Check { id: "mhaa_reachable", passed: true, detail: "no mandatory access areas in the cell".into() };
+    }
+    if a.mhaa_blocked.is_empty() {
+        return Check { id: "mhaa_reachable", passed: true, detail: format!("all {} mandatory access areas reachable at every frame", model.mandatory.len()) };
+    }
+    let mut names: Vec<String> = Vec::new();
+    for &(m, t) in &a.mhaa_blocked {
+        let n = format!("`{}` at t = {:.2} s", model.mandatory[m].0, scene.times_s[t]);
+        if names.len() < 5 {
+            names.push(n);
+        }
+    }
+    Check { id: "mhaa_reachable", passed: false, detail: format!("not reachable: {}{}", names.join(", "), if a.mhaa_blocked.len() > 5 { ", ..." } else { "" }) }
+}
+
+/// The cells swept by the stopping robot over the whole cycle.
+pub fn robot_sweep(scene: &Scene) -> BitGrid {
+    let mut s = BitGrid::for_grid(&scene.grid);
+    scene.sro.iter().for_each(|g| s.union_with(g));
+    s
+}
+
+fn contact_name(c: ContactType) -> &'static str {
+    match c {
+        ContactType::Transient => "transient",
+        ContactType::QuasiStatic => "clamping",
+    }
+}
+
+fn fmt_perm(p: Option<f64>) -> String {
+    p.map(|v| format!("{v:.3}")).unwrap_or_else(|| "none".into())
+}
+
+/// Hazards shown in the table view; JSON and Markdown list them all.
+const TABLE_HAZARDS: usize = 25;
+
+/// The table view of `assess`.
+pub fn render_table(r: &Report) -> String {
+    let mut out = String::new();
+    let mut t = Table::new();
+    t.load_style(UTF8_FULL_CONDENSED).set_header(vec![
+        "#", "risk", "area (person)", "body region", "link", "contact", "speed / permissible (m/s)", "Se Fr Pr Av", "time (s)",
+    ]);
+    for (i, h) in r.hazards.iter().take(TABLE_HAZARDS).enumerate() {
+        t.add_row(vec![
+            (i + 1).to_string(),
+            format!("{}{}", h.risk, if h.risk > r.summary.acceptable_level { " !" } else { "" }),
+            format!("{} ({})", h.area, h.human),
+            h.region.id().to_string(),
+            h.link.clone(),
+            contact_name(h.contact).to_string(),
+            format!("{:.3} / {}", h.speed_mps, fmt_perm(h.permissible_mps)),
+            format!("{} {} {} {}", h.severity, h.exposure, h.probability, h.avoidance),
+            format!("{:.2} – {:.2}", h.time[0], h.time[1]),
+        ]);
+    }
+    if r.hazards.is_empty() {
+        out.push_str("No possible contact between the moving robot and a person in any area.\n");
+    } else {
+        out.push_str(&format!("{t}\n"));
+        if r.hazards.len() > TABLE_HAZARDS {
+            out.push_str(&format!("... and {} more hazards (see --format json or md)\n", r.hazards.len() - TABLE_HAZARDS));
+        }
+        out.push_str("Why (top hazards):\n");
+        for (i, h) in r.hazards.iter().take(5).enumerate() {
+            out.push_str(&format!("  {}. {}\n", i + 1, h.contact_reason));
+        }
+    }
+    let s = &r.summary;
+    let mut t = Table::new();
+    t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Summary", ""]);
+    t.add_row(vec!["highest risk level".to_string(), format!("{} (acceptable up to {})", s.max_risk, s.acceptable_level)]);
+    t.add_row(vec!["hazards".to_string(), format!("{} ({} unacceptable)", s.hazards, s.unacceptable)]);
+    t.add_row(vec!["accessible floor".to_string(), format!("{:.1} % of the free floor", s.haa_fraction * 100.0)]);
+    t.add_row(vec!["cycle time".to_string(), format!("{:.3} s ({:+.1} %)", s.cycle_time, s.cycle_time_increase * 100.0)]);
+    t.add_row(vec!["verdict".to_string(), if s.accepted { "ACCEPTED".to_string() } else { "NOT ACCEPTED".to_string() }]);
+    out.push_str(&format!("{t}\n"));
+    let mut t = Table::new();
+    t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Check", "result", "detail"]);
+    for c in &r.checks {
+        t.add_row(vec![c.id.to_string(), if c.passed { "pass".into() } else { "FAIL".into() }, c.detail.clone()]);
+    }
+    out.push_str(&format!("{t}\n"));
+    out
+}
+
+/// The Markdown report for a design checklist.
+pub fn render_markdown(r: &Report, cell: &Cell, model: &RiskModel) -> String {
+    let s = &r.summary;
+    let mut md = String::new();
+    md.push_str(&format!("# Risk assessment: {}\n\n", r.cell));
+    md.push_str(&format!(
+        "**Verdict: {}.** Highest risk level {} (acceptable up to {}); {} hazards, {} above the acceptable level.\n\n",
+        if s.accepted { "accepted" } else { "not accepted" },
+        s.max_risk,
+        s.acceptable_level,
+        s.hazards,
+        s.unacceptable
+    ));
+    md.push_str("## Scope and assumptions\n\n");
+    md.push_str(&format!("- Cell file: `{}`; robot URDF `{}`.\n", cell.path.display(), cell.file.robot.urdf.display()));
+    md.push_str(&format!(
+        "- Effective robot mass m_R = M/2 + m_L = {:.3} kg; smallest robot contact area {:.1} cm².\n",
+        model.effective_mass_kg,
+        cell.file.robot.contact_area_m2 * 1e4
+    ));
+    md.push_str("- Body model: ISO/TS 15066:2016 Annex A (Table A.2 limits, smallest per region; Table A.3 k and m_H; transient limits 2 × quasi-static, none for skull/forehead and face), as carried into ISO 10218-2:2025");
+    md.push_str(if cell.file.risk.body_overrides.is_empty() { ".\n" } else { ", with the cell's per-region overrides.\n" });
+    md.push_str("- Contact type: clamping (quasi-static) when a fixed surface lies along the motion within the ISO 13854 minimum gap of the region plus the stopping travel; otherwise transient. Clamping between robot links is not modelled.\n");
+    md.push_str("- Risk estimation: four factors Se, Fr, Pr, Av and class Cl = Fr + Pr + Av (IEC 62061 Annex A / ISO/TR 14121-2 hybrid method), mapped to levels 1..5 by the matrix below.\n");
+    md.push_str("- The limit values are as reproduced by public secondary sources: check them against your licensed copy of the standards. See `docs/risk-model.md` of riskrl for every default and its source.\n\n");
+    md.push_str("Risk matrix (rows Se 4..1, columns Cl 3–4, 5–7, 8–10, 11–13, 14–15):\n\n| Se | 3–4 | 5–7 | 8–10 | 11–13 | 14–15 |\n|---|---|---|---|---|---|\n");
+    for (i, row) in model.matrix.iter().enumerate() {
+        md.push_str(&format!("| {} | {} |\n", 4 - i, row.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" | ")));
+    }
+    md.push_str("\n## Hazards\n\n");
+    if r.hazards.is_empty() {
+        md.push_str("No possible contact between the moving robot and a person in any area.\n");
+    } else {
+        md.push_str("| # | risk | area (person) | region | link | contact | speed / permissible (m/s) | Se | Fr | Pr | Av | time (s) | why |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for (i, h) in r.hazards.iter().enumerate() {
+            md.push_str(&format!(
+                "| {} | {} | {} ({}) | {} | {} | {} | {:.3} / {} | {} | {} | {} | {} | {:.2}–{:.2} | {} |\n",
+                i + 1,
+                h.risk,
+                h.area,
+                h.human,
+                h.region.id(),
+                h.link,
+                contact_name(h.contact),
+                h.speed_mps,
+                fmt_perm(h.permissible_mps),
+                h.severity,
+                h.exposure,
+                h.probability,
+                h.avoidance,
+                h.time[0],
+                h.time[1],
+                h.contact_reason.replace('|', "/")
+            ));
+        }
+    }
+    md.push_str("\n## Checks\n\n");
+    for c in &r.checks {
+        md.push_str(&format!("- [{}] **{}** — {}\n", if c.passed { "x" } else { " " }, c.id, c.detail));
+    }
+    md.push_str(&format!(
+        "\n## Figures\n\n- Accessible floor: {:.1} % of the floor not covered by components.\n- Cycle time: {:.3} s ({:+.1} %).\n",
+        s.haa_fraction * 100.0,
+        s.cycle_time,
+        s.cycle_time_increase * 100.0
+    ));
+    md
+}

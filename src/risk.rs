@@ -1,0 +1,688 @@
+//! The risk model (DESIGN §4): for every frame, robot surface point, body region and
+//! human area — can the point touch that region of a person in that area, how likely
+//! is it (PO), is the contact transient or clamping, how fast is it against the
+//! permissible speed, and what risk level follows from the four factors. Hazards are
+//! the maximal runs of frames with the same (area, region, link).
+//!
+//! One code path serves `assess`, `verify`, the environment and `propose`: what
+//! measures change enters through [`Conditions`].
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::access::{AccessScratch, Entry, accessible_area};
+use crate::body::{BodyModel, BodyRegion};
+use crate::cell::{Cell, Exposure, MatrixSpec};
+use crate::contact::{FixedSurfaces, floor_ahead};
+use crate::error::InputError;
+use crate::grids::{BitGrid, rasterize_polygon_centers};
+use crate::limits::{ContactType, PermissibleSpeed, effective_robot_mass_kg, permissible_speed};
+use crate::scene::{MIN_HAZARD_SPEED_MPS, Scene};
+
+/// The default risk matrix, rows Se 4, 3, 2, 1 and columns Cl 3–4, 5–7, 8–10, 11–13,
+/// 14–15: the IEC 62061 / ISO/TR 14121-2 hybrid method with "no measure" → 1,
+/// "other measures" → 2, SIL 1 → 3, SIL 2 → 4, SIL 3 → 5, and row Se 1 capped at 2
+/// (contact within biomechanical limits is the contact-limiting principle itself).
+pub const DEFAULT_MATRIX: [[u8; 5]; 4] = [[4, 4, 4, 5, 5], [1, 2, 3, 4, 5], [1, 1, 2, 3, 4], [1, 1, 1, 2, 2]];
+
+/// Below this speed an aware person is taken to avoid the robot (Av = 1), m/s.
+pub const AVOIDABLE_SPEED_MPS: f64 = 0.25;
+
+/// Exposure factor Fr (IEC 62061 Annex A): hourly and daily 5, weekly 4, yearly 3, rare 2.
+pub fn exposure_factor(e: Exposure) -> u8 {
+    match e {
+        Exposure::Hourly | Exposure::Daily => 5,
+        Exposure::Weekly => 4,
+        Exposure::Yearly => 3,
+        Exposure::Rare => 2,
+    }
+}
+
+/// Severity Se from the speed ratio ρ = v / v_perm (`None`: no speed is permissible).
+pub fn severity(rho: Option<f64>) -> u8 {
+    match rho {
+        None => 4,
+        Some(r) if r <= 1.0 => 1,
+        Some(r) if r <= 2.0 => 2,
+        Some(r) if r <= 4.0 => 3,
+        Some(_) => 4,
+    }
+}
+
+/// Probability Pr from the contact probability PO (`0` = no contact possible).
+pub fn probability_factor(po: f64) -> u8 {
+    match po {
+        p if p <= 0.0 => 0,
+        p if p <= 0.05 => 1,
+        p if p <= 0.2 => 2,
+        p if p <= 0.5 => 3,
+        p if p <= 0.8 => 4,
+        _ => 5,
+    }
+}
+
+/// Avoidance Av: an aware person and a slow robot → 1, one of the two → 3, neither
+/// → 5; clamping adds 2 (capped at 5): a clamped person cannot step back.
+pub fn avoidance_factor(aware: bool, contact_speed_mps: f64, contact: ContactType) -> u8 {
+    let slow = contact_speed_mps <= AVOIDABLE_SPEED_MPS;
+    let base = match (aware, slow) {
+        (true, true) => 1,
+        (false, false) => 5,
+        _ => 3,
+    };
+    if contact == ContactType::QuasiStatic { (base + 2).min(5) } else { base }
+}
+
+/// Risk level 1..5 from the matrix for severity and class Cl = Fr + Pr + Av.
+pub fn risk_level(matrix: &[[u8; 5]; 4], se: u8, class: u8) -> u8 {
+    let row = (4 - se.clamp(1, 4)) as usize;
+    let col = match class {
+        0..=4 => 0,
+        5..=7 => 1,
+        8..=10 => 2,
+        11..=13 => 3,
+        _ => 4,
+    };
+    matrix[row][col]
+}
+
+/// A human area as the risk model sees it.
+#[derive(Debug, Clone)]
+pub struct AreaModel {
+    pub name: String,
+    pub human: String,
+    pub aware: bool,
+    pub stature_m: f64,
+    pub exposure: Exposure,
+    pub cells: BitGrid,
+    /// Is the area occupied at each frame (its `during` window)?
+    pub active: Vec<bool>,
+}
+
+/// Disc shapes for the distinct reaches of the body model, in cells.
+#[derive(Debug, Clone)]
+struct ReachDisc {
+    /// Half-width of the disc's row at each dy in -radius..=radius.
+    half_widths: Vec<usize>,
+    radius: usize,
+    /// Cells in the disc (its area on the grid).
+    cells: usize,
+}
+
+impl ReachDisc {
+    fn new(reach_m: f64, cell_m: f64) -> ReachDisc {
+        let r = reach_m / cell_m;
+        let radius = (r + 1e-9).floor() as usize;
+        let half_widths: Vec<usize> = (-(radius as i64)..=radius as i64)
+            .map(|dy| ((r * r - (dy * dy) as f64).max(0.0).sqrt() + 1e-9).floor() as usize)
+            .collect();
+        let cells = half_widths.iter().map(|w| 2 * w + 1).sum();
+        ReachDisc { half_widths, radius, cells }
+    }
+}
+
+/// Everything of a cell the risk model needs besides the scene: areas, body model,
+/// permissible speeds, the matrix. Built once per cell.
+#[derive(Debug, Clone)]
+pub struct RiskModel {
+    pub body: BodyModel,
+    pub permissible: [PermissibleSpeed; 12],
+    pub effective_mass_kg: f64,
+    pub matrix: [[u8; 5]; 4],
+    pub acceptable: u8,
+    pub areas: Vec<AreaModel>,
+    pub mandatory: Vec<(String, BitGrid)>,
+    pub entry: Entry,
+    pub clearance_m: f64,
+    /// Which disc each region uses.
+    region_disc: [usize; 12],
+    discs: Vec<ReachDisc>,
+    /// Padding of the disc-count grids, cells: the largest reach.
+    pad: usize,
+}
+
+impl RiskModel {
+    pub fn new(cell: &Cell, scene: &Scene) -> Result<RiskModel, InputError> {
+        let f = &cell.file;
+        let body = f.risk.body_model(&cell.path)?;
+        let moving = scene.robot.moving_mass_kg(f.robot.moving_mass);
+        let effective_mass_kg = effective_robot_mass_kg(moving, f.robot.payload_kg)
+            .map_err(|e| InputError::new(&cell.path, "robot.moving_mass", e.to_string()))?;
+        let mut permissible = Vec::with_capacity(12);
+        for r in BodyRegion::ALL {
+            let p = permissible_speed(body.get(r), effective_mass_kg, f.robot.contact_area_m2)
+                .map_err(|e| InputError::new(&cell.path, "robot", e.to_string()))?;
+            permissible.push(p);
+        }
+        let permissible: [PermissibleSpeed; 12] = permissible.try_into().map_err(|_| InputError::new(&cell.path, "risk", "body model incomplete"))?;
+        let matrix = match &f.risk.matrix {
+            MatrixSpec::Default => DEFAULT_MATRIX,
+            MatrixSpec::Table(t) => *t,
+        };
+        let grid = &cell.grid;
+        let areas = f
+            .areas
+            .iter()
+            .map(|a| {
+                let mut cells = BitGrid::for_grid(grid);
+                rasterize_polygon_centers(grid, &a.polygon, &mut cells);
+                let human = &f.humans.types[&a.human];
+                let active = scene.times_s.iter().map(|&t| a.during_s.is_none_or(|[t0, t1]| t >= t0 - 1e-9 && t <= t1 + 1e-9)).collect();
+                AreaModel { name: a.name.clone(), human: a.human.clone(), aware: human.aware, stature_m: human.stature_m, exposure: a.exposure, cells, active }
+            })
+            .collect();
+        let mandatory = f
+            .mandatory_access
+            .iter()
+            .map(|m| {
+                let mut cells = BitGrid::for_grid(grid);
+                rasterize_polygon_centers(grid, &m.polygon, &mut cells);
+                (m.name.clone(), cells)
+            })
+            .collect();
+        let mut reaches: Vec<f64> = Vec::new();
+        let mut region_disc = [0usize; 12];
+        for r in BodyRegion::ALL {
+            let reach = body.get(r).reach_m();
+            let k = match reaches.iter().position(|x| (x - reach).abs() < 1e-12) {
+                Some(k) => k,
+                None => {
+                    reaches.push(reach);
+                    reaches.len() - 1
+                }
+            };
+            region_disc[r.index()] = k;
+        }
+        let discs: Vec<ReachDisc> = reaches.iter().map(|&r| ReachDisc::new(r, grid.cell_m)).collect();
+        let pad = discs.iter().map(|d| d.radius).max().unwrap_or(0);
+        Ok(RiskModel {
+            body,
+            permissible,
+            effective_mass_kg,
+            matrix,
+            acceptable: f.risk.acceptable,
+            areas,
+            mandatory,
+            entry: Entry::new(grid, &f.humans.access),
+            clearance_m: f.humans.clearance_m,
+            region_disc,
+            discs,
+            pad,
+        })
+    }
+}
+
+/// What prevention measures change, per frame. [`Conditions::baseline`] is the cell
+/// without measures.
+pub struct Conditions {
+    /// Cells people cannot stand in, per frame (components, barriers, effective DBs).
+    pub blocked: Vec<BitGrid>,
+    /// Speed ratio SR_t per frame (1 = programmed speed).
+    pub speed_ratio: Vec<f64>,
+    /// Stop time T_s per frame at that speed, s.
+    pub stop_time_s: Vec<f64>,
+    /// Surfaces a body part can be clamped against.
+    pub surfaces: FixedSurfaces,
+}
+
+impl Conditions {
+    pub fn baseline(cell: &Cell, scene: &Scene) -> Conditions {
+        let n = scene.frames();
+        Conditions {
+            blocked: vec![scene.wc.clone(); n],
+            speed_ratio: vec![1.0; n],
+            stop_time_s: scene.stop_time_s.clone(),
+            surfaces: FixedSurfaces::from_components(&cell.components),
+        }
+    }
+}
+
+/// Why a contact is transient or clamping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactCause {
+    /// No fixed surface within the gap plus the stopping travel: free impact.
+    Free { gap_m: f64, travel_m: f64 },
+    /// A fixed surface (index into the conditions' surfaces) lies ahead.
+    Surface { surface: usize, distance_m: f64, gap_m: f64, travel_m: f64 },
+    /// The floor lies ahead of a downward motion (legs).
+    Floor { distance_m: f64, gap_m: f64, travel_m: f64 },
+}
+
+impl ContactCause {
+    pub fn contact(&self) -> ContactType {
+        match self {
+            ContactCause::Free { .. } => ContactType::Transient,
+            _ => ContactType::QuasiStatic,
+        }
+    }
+
+    /// Plain words for the report.
+    pub fn describe(&self, surfaces: &FixedSurfaces, region: BodyRegion) -> String {
+        match *self {
+            ContactCause::Free { gap_m, travel_m } => format!(
+                "free impact: no fixed surface within {:.0} mm along the motion ({} gap {:.0} mm + stopping travel {:.0} mm)",
+                (gap_m + travel_m) * 1e3,
+                region.id(),
+                gap_m * 1e3,
+                travel_m * 1e3
+            ),
+            ContactCause::Surface { surface, distance_m, gap_m, travel_m } => format!(
+                "clamping against `{}`: {:.0} mm ahead along the motion, within the {} gap {:.0} mm (ISO 13854) + stopping travel {:.0} mm",
+                surfaces.surfaces.get(surface).map(|s| s.name.as_str()).unwrap_or("?"),
+                distance_m * 1e3,
+                region.id(),
+                gap_m * 1e3,
+                travel_m * 1e3
+            ),
+            ContactCause::Floor { distance_m, gap_m, travel_m } => format!(
+                "clamping against the floor: {:.0} mm below along the motion, within the {} gap {:.0} mm (ISO 13854) + stopping travel {:.0} mm",
+                distance_m * 1e3,
+                region.id(),
+                gap_m * 1e3,
+                travel_m * 1e3
+            ),
+        }
+    }
+}
+
+/// The worst contact of one (area, region, link) at one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    pub level: u8,
+    /// v / v_perm; `None` where no speed is permissible (skull, face).
+    pub rho: Option<f64>,
+    pub speed_mps: f64,
+    pub permissible_mps: Option<f64>,
+    pub severity: u8,
+    pub exposure: u8,
+    pub probability: u8,
+    pub avoidance: u8,
+    pub po: f64,
+    pub cause: ContactCause,
+    pub point: u32,
+}
+
+impl Contact {
+    /// Is `self` worse than `other`: higher level, then higher ρ (no permissible speed
+    /// counts as the highest).
+    fn worse_than(&self, other: &Contact) -> bool {
+        let rho = |c: &Contact| c.rho.unwrap_or(f64::INFINITY);
+        (self.level, rho(self)) > (other.level, rho(other))
+    }
+}
+
+/// A hazard in the report: a maximal run of frames with contacts of one (area, body
+/// region, link).
+#[derive(Debug, Clone)]
+pub struct Hazard {
+    pub area: usize,
+    pub region: BodyRegion,
+    pub link: usize,
+    /// First and last frame (the last is before the first when the run wraps round a cycle).
+    pub frames: [usize; 2],
+    pub worst: Contact,
+    /// Quasi-static if any frame of the run is.
+    pub contact: ContactType,
+    /// The cause shown: the worst clamping frame's, else the worst frame's.
+    pub cause: ContactCause,
+}
+
+/// The outcome of one assessment.
+pub struct Assessment {
+    /// HAA per frame.
+    pub haa: Vec<BitGrid>,
+    /// Hazards ranked by risk level, then severity, then ρ.
+    pub hazards: Vec<Hazard>,
+    /// Worst level per frame and cell, `[t * cells + iy * nx + ix]`.
+    pub r_grid: Vec<u8>,
+    /// Σ over regions, frames and points of PO (max over areas), moving points only.
+    pub po_sum: f64,
+    /// Σ of R over areas, regions, frames and points.
+    pub r_sum: u64,
+    /// Number of (area, region, frame, point) entries with R > 0.
+    pub r_entries: u64,
+    pub max_risk: u8,
+    /// MHAA cells not accessible: (mandatory index, frame) pairs.
+    pub mhaa_blocked: Vec<(usize, usize)>,
+    pub speed_ratio: Vec<f64>,
+}
+
+/// Per-frame partial results, merged after the parallel loop.
+struct FrameResult {
+    worst: Vec<Option<Contact>>,
+    r_grid: Vec<u8>,
+    po_sum: f64,
+    r_sum: u64,
+    r_entries: u64,
+}
+
+/// Per-frame buffers.
+struct FrameScratch {
+    counts: Vec<Vec<u32>>,
+    prefix: Vec<u32>,
+    padded: Vec<u8>,
+    po_max: [f64; 12],
+}
+
+/// Runs the risk model of DESIGN §4 on a scene under given conditions.
+pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment {
+    let grid = &scene.grid;
+    let n_frames = scene.frames();
+    // HAA per frame; identical blocked grids share one computation.
+    let mut haa: Vec<BitGrid> = Vec::with_capacity(n_frames);
+    let mut scratch = AccessScratch::default();
+    for t in 0..n_frames {
+        if t > 0 && cond.blocked[t] == cond.blocked[t - 1] {
+            let prev = haa[t - 1].clone();
+            haa.push(prev);
+            continue;
+        }
+        let mut out = BitGrid::for_grid(grid);
+        accessible_area(grid, &cond.blocked[t], model.clearance_m, &model.entry, &mut scratch, &mut out);
+        haa.push(out);
+    }
+    let mut mhaa_blocked = Vec::new();
+    for (m, (_, cells)) in model.mandatory.iter().enumerate() {
+        for (t, h) in haa.iter().enumerate() {
+            if cells.iter_set().any(|(x, y)| !h.get(x, y)) {
+                mhaa_blocked.push((m, t));
+            }
+        }
+    }
+
+    let n_areas = model.areas.len();
+    let n_links = scene.robot.links.len();
+    let slots = n_areas * 12 * n_links;
+    let results: Vec<FrameResult> = (0..n_frames)
+        .into_par_iter()
+        .map_init(
+            || FrameScratch { counts: Vec::new(), prefix: Vec::new(), padded: Vec::new(), po_max: [0.0; 12] },
+            |fs, t| assess_frame(scene, model, cond, &haa[t], t, slots, fs),
+        )
+        .collect();
+
+    let cells = grid.len();
+    let mut r_grid = vec![0u8; n_frames * cells];
+    let mut per_slot: Vec<Vec<Option<Contact>>> = vec![vec![None; n_frames]; slots];
+    let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0, 0);
+    for (t, fr) in results.into_iter().enumerate() {
+        r_grid[t * cells..(t + 1) * cells].copy_from_slice(&fr.r_grid);
+        for (s, w) in fr.worst.into_iter().enumerate() {
+            per_slot[s][t] = w;
+        }
+        po_sum += fr.po_sum;
+        r_sum += fr.r_sum;
+        r_entries += fr.r_entries;
+    }
+    let mut hazards = Vec::new();
+    for (s, frames) in per_slot.iter().enumerate() {
+        let (area, rest) = (s / (12 * n_links), s % (12 * n_links));
+        let (region, link) = (BodyRegion::ALL[rest / n_links], rest % n_links);
+        for [first, last] in frame_runs(frames, scene.cycle) {
+            let run: Vec<&Contact> = run_frames(first, last, n_frames).filter_map(|t| frames[t].as_ref()).collect();
+            let Some(worst) = run.iter().copied().reduce(|a, b| if b.worse_than(a) { b } else { a }) else { continue };
+            let clamping = run.iter().copied().filter(|c| c.cause.contact() == ContactType::QuasiStatic).reduce(|a, b| if b.worse_than(a) { b } else { a });
+            let (contact, cause) = match clamping {
+                Some(c) => (ContactType::QuasiStatic, c.cause),
+                None => (ContactType::Transient, worst.cause),
+            };
+            hazards.push(Hazard { area, region, link, frames: [first, last], worst: *worst, contact, cause });
+        }
+    }
+    hazards.sort_by(|a, b| {
+        let key = |h: &Hazard| (h.worst.level, h.worst.severity, h.worst.rho.unwrap_or(f64::INFINITY));
+        key(b).partial_cmp(&key(a)).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let max_risk = hazards.iter().map(|h| h.worst.level).max().unwrap_or(0);
+    Assessment { haa, hazards, r_grid, po_sum, r_sum, r_entries, max_risk, mhaa_blocked, speed_ratio: cond.speed_ratio.clone() }
+}
+
+/// Frame indices of a run from `first` to `last`, wrapping round.
+fn run_frames(first: usize, last: usize, n: usize) -> impl Iterator<Item = usize> {
+    let len = if last >= first { last - first + 1 } else { n - first + last + 1 };
+    (0..len).map(move |k| (first + k) % n)
+}
+
+/// Maximal runs of frames with a contact; in a cycle a run may wrap round the end.
+fn frame_runs(frames: &[Option<Contact>], cycle: bool) -> Vec<[usize; 2]> {
+    let n = frames.len();
+    let on = |t: usize| frames[t].is_some();
+    if (0..n).all(on) {
+        return vec![[0, n - 1]];
+    }
+    let mut runs = Vec::new();
+    let mut t = 0;
+    while t < n {
+        if on(t) {
+            let start = t;
+            while t + 1 < n && on(t + 1) {
+                t += 1;
+            }
+            runs.push([start, t]);
+        }
+        t += 1;
+    }
+    if cycle && runs.len() > 1 && on(0) && on(n - 1) {
+        let first = runs.remove(0);
+        if let Some(last) = runs.last_mut() {
+            last[1] = first[1];
+        }
+    }
+    runs
+}
+
+fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGrid, t: usize, slots: usize, fs: &mut FrameScratch) -> FrameResult {
+    let grid = &scene.grid;
+    let (nx, ny, pad) = (grid.nx, grid.ny, model.pad);
+    let (px_n, py_n) = (nx + 2 * pad, ny + 2 * pad);
+    let n_links = scene.robot.links.len();
+    let n_areas = model.areas.len();
+    // Disc counts of (HAA ∩ area) per area and reach, on the grid padded by the
+    // largest reach so that points just outside the grid see areas at its edge.
+    let n_discs = model.discs.len();
+    fs.counts.resize_with(n_areas * n_discs, Vec::new);
+    for (f, area) in model.areas.iter().enumerate() {
+        if !area.active[t] {
+            continue;
+        }
+        fs.padded.clear();
+        fs.padded.resize(px_n * py_n, 0);
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if haa.get(ix, iy) && area.cells.get(ix, iy) {
+                    fs.padded[(iy + pad) * px_n + ix + pad] = 1;
+                }
+            }
+        }
+        // Row prefix sums: prefix[y * (px_n + 1) + x] = Σ padded[y][..x].
+        fs.prefix.clear();
+        fs.prefix.resize(py_n * (px_n + 1), 0);
+        for y in 0..py_n {
+            for x in 0..px_n {
+                fs.prefix[y * (px_n + 1) + x + 1] = fs.prefix[y * (px_n + 1) + x] + fs.padded[y * px_n + x] as u32;
+            }
+        }
+        for (d, disc) in model.discs.iter().enumerate() {
+            let counts = &mut fs.counts[f * n_discs + d];
+            counts.clear();
+            counts.resize(px_n * py_n, 0);
+            let r = disc.radius as i64;
+            for y in 0..py_n as i64 {
+                for x in 0..px_n as i64 {
+                    let mut sum = 0u32;
+                    for (k, &w) in disc.half_widths.iter().enumerate() {
+                        let yy = y + k as i64 - r;
+                        if yy < 0 || yy >= py_n as i64 {
+                            continue;
+                        }
+                        let x0 = (x - w as i64).max(0) as usize;
+                        let x1 = ((x + w as i64 + 1) as usize).min(px_n);
+                        if x0 < x1 {
+                            let row = yy as usize * (px_n + 1);
+                            sum += fs.prefix[row + x1] - fs.prefix[row + x0];
+                        }
+                    }
+                    counts[y as usize * px_n + x as usize] = sum;
+                }
+            }
+        }
+    }
+
+    let mut worst: Vec<Option<Contact>> = vec![None; slots];
+    let mut r_grid = vec![0u8; grid.len()];
+    let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
+    let np = scene.points.len();
+    let sr = cond.speed_ratio[t];
+    let reaction = scene.stopping.reaction_time_s;
+    let braking = (cond.stop_time_s[t] - reaction).max(0.0);
+    let max_gap = BodyRegion::ALL.iter().map(|r| model.body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
+    for n in 0..np {
+        let v = scene.point_vel[t * np + n];
+        let speed = v.norm() * sr;
+        if speed < MIN_HAZARD_SPEED_MPS {
+            continue;
+        }
+        let p = scene.point_pos[t * np + n];
+        let cx = ((p.x - grid.origin_m[0]) / grid.cell_m).floor() as i64 + pad as i64;
+        let cy = ((p.y - grid.origin_m[1]) / grid.cell_m).floor() as i64 + pad as i64;
+        if cx < 0 || cy < 0 || cx >= px_n as i64 || cy >= py_n as i64 {
+            continue;
+        }
+        let padded_index = cy as usize * px_n + cx as usize;
+        let in_grid = grid.cell_of([p.x, p.y]).map(|(ix, iy)| iy * nx + ix);
+        let link = scene.points.link[n] as usize;
+        // Travel until stopped: reaction at full speed, then linear braking.
+        let travel = speed * (reaction + braking / 2.0);
+        let dir = v / v.norm();
+        let mut ahead: Option<(Option<crate::contact::SurfaceHit>, Option<f64>)> = None;
+        fs.po_max = [0.0; 12];
+        for (f, area) in model.areas.iter().enumerate() {
+            if !area.active[t] {
+                continue;
+            }
+            for region in BodyRegion::ALL {
+                let limits = model.body.get(region);
+                let (lo, hi) = limits.band_at_stature(area.stature_m);
+                if p.z < lo || p.z > hi {
+                    continue;
+                }
+                let d = model.region_disc[region.index()];
+                let count = fs.counts[f * model.discs.len() + d][padded_index];
+                if count == 0 {
+                    continue;
+                }
+                let po = count as f64 / model.discs[d].cells as f64;
+                let (hit, floor) = *ahead.get_or_insert_with(|| {
+                    (cond.surfaces.nearest_ahead(&p, &dir, max_gap + travel), floor_ahead(&p, &dir))
+                });
+                let gap = limits.crushing_gap_m();
+                let cause = match (hit, floor) {
+                    (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface { surface: h.surface, distance_m: h.distance_m, gap_m: gap, travel_m: travel },
+                    (_, Some(fd)) if matches!(region, BodyRegion::Thigh | BodyRegion::LowerLeg) && fd <= gap + travel => {
+                        ContactCause::Floor { distance_m: fd, gap_m: gap, travel_m: travel }
+                    }
+                    _ => ContactCause::Free { gap_m: gap, travel_m: travel },
+                };
+                let contact = cause.contact();
+                let perm = &model.permissible[region.index()];
+                let permissible = perm.for_contact(contact);
+                // Skull/forehead and face: no speed makes contact acceptable (DESIGN §4.5).
+                let head = matches!(region, BodyRegion::Skull | BodyRegion::Face);
+                let rho = if head { None } else { permissible.map(|vp| speed / vp) };
+                let se = severity(rho);
+                let fr = exposure_factor(area.exposure);
+                let pr = probability_factor(po);
+                let av = avoidance_factor(area.aware, speed, contact);
+                let level = risk_level(&model.matrix, se, fr + pr + av);
+                let c = Contact {
+                    level,
+                    rho,
+                    speed_mps: speed,
+                    permissible_mps: permissible,
+                    severity: se,
+                    exposure: fr,
+                    probability: pr,
+                    avoidance: av,
+                    po,
+                    cause,
+                    point: n as u32,
+                };
+                let slot = (f * 12 + region.index()) * n_links + link;
+                if worst[slot].is_none_or(|w| c.worse_than(&w)) {
+                    worst[slot] = Some(c);
+                }
+                if let Some(i) = in_grid {
+                    r_grid[i] = r_grid[i].max(level);
+                }
+                fs.po_max[region.index()] = fs.po_max[region.index()].max(po);
+                r_sum += level as u64;
+                r_entries += 1;
+            }
+        }
+        po_sum += fs.po_max.iter().sum::<f64>();
+    }
+    FrameResult { worst, r_grid, po_sum, r_sum, r_entries }
+}
+
+/// The cycle time CT = Σ_t Δt / SR_t, s. For an open path the end frames count half
+/// (trapezoidal), so that CT equals the duration at full speed.
+pub fn cycle_time_s(scene: &Scene, speed_ratio: &[f64]) -> f64 {
+    let n = scene.frames();
+    (0..n)
+        .map(|t| {
+            let w = if !scene.cycle && (t == 0 || t == n - 1) { 0.5 } else { 1.0 };
+            w * scene.frame_dt_s / speed_ratio[t]
+        })
+        .sum()
+}
+
+/// One pass/fail check of the report (DESIGN §9).
+#[derive(Debug, Clone, Serialize)]
+pub struct Check {
+    pub id: &'static str,
+    pub passed: bool,
+    pub detail: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn factors_and_matrix_follow_design_4_5_and_4_6() {
+        assert_eq!([severity(Some(0.5)), severity(Some(1.0)), severity(Some(1.5)), severity(Some(4.0)), severity(Some(4.1)), severity(None)], [1, 1, 2, 3, 4, 4]);
+        assert_eq!([0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.8, 0.9].map(probability_factor), [0, 1, 1, 2, 2, 3, 3, 4, 4, 5]);
+        assert_eq!(avoidance_factor(true, 0.2, ContactType::Transient), 1);
+        assert_eq!(avoidance_factor(true, 0.3, ContactType::Transient), 3);
+        assert_eq!(avoidance_factor(false, 0.2, ContactType::Transient), 3);
+        assert_eq!(avoidance_factor(false, 0.3, ContactType::Transient), 5);
+        assert_eq!(avoidance_factor(true, 0.2, ContactType::QuasiStatic), 3);
+        assert_eq!(avoidance_factor(false, 0.3, ContactType::QuasiStatic), 5);
+        assert_eq!([Exposure::Hourly, Exposure::Daily, Exposure::Weekly, Exposure::Yearly, Exposure::Rare].map(exposure_factor), [5, 5, 4, 3, 2]);
+        let m = &DEFAULT_MATRIX;
+        assert_eq!([4, 5, 7, 8, 10, 11, 13, 14, 15].map(|cl| risk_level(m, 4, cl)), [4, 4, 4, 4, 4, 5, 5, 5, 5]);
+        assert_eq!([4, 7, 10, 13, 15].map(|cl| risk_level(m, 3, cl)), [1, 2, 3, 4, 5]);
+        assert_eq!([4, 7, 10, 13, 15].map(|cl| risk_level(m, 2, cl)), [1, 1, 2, 3, 4]);
+        assert_eq!([4, 7, 10, 13, 15].map(|cl| risk_level(m, 1, cl)), [1, 1, 1, 2, 2]);
+    }
+
+    #[test]
+    fn disc_cell_counts() {
+        // Radius 3 cells: the lattice points within 3 of the origin number 29.
+        assert_eq!(ReachDisc::new(0.15, 0.05).cells, 29);
+        assert_eq!(ReachDisc::new(0.01, 0.05).cells, 1);
+    }
+
+    #[test]
+    fn runs_wrap_round_a_cycle() {
+        let c = Some(Contact {
+            level: 1, rho: Some(0.5), speed_mps: 0.1, permissible_mps: Some(0.2), severity: 1, exposure: 5, probability: 1, avoidance: 1, po: 0.1,
+            cause: ContactCause::Free { gap_m: 0.1, travel_m: 0.0 }, point: 0,
+        });
+        let frames = vec![c, c, None, None, c, None, c];
+        assert_eq!(frame_runs(&frames, true), vec![[4, 4], [6, 1]]);
+        assert_eq!(frame_runs(&frames, false), vec![[0, 1], [4, 4], [6, 6]]);
+        assert_eq!(run_frames(6, 1, 7).collect::<Vec<_>>(), vec![6, 0, 1]);
+        assert_eq!(frame_runs(&[c, c], true), vec![[0, 1]]);
+    }
+}
