@@ -8,7 +8,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use riskrl::cell::Cell;
-use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error};
+use riskrl::body::BodyModel;
+use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, InputError};
+use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
 use riskrl::report::{Report, render_markdown, render_table};
 use riskrl::risk::{Conditions, RiskModel, assess};
 use riskrl::inspect::{inspect, render_tables};
@@ -48,6 +50,34 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
     },
+    /// Look up limits: the ISO/TS 15066 permissible speed per body region for a robot
+    /// (from a cell file, or from --moving-mass and --payload), or, with --stop-time and
+    /// --resolution, the ISO 13855 minimum distance of a light curtain.
+    Limits {
+        /// A cell file whose robot to use (masses, payload, contact area, body overrides).
+        cell: Option<PathBuf>,
+        /// Total mass of the moving robot parts M, kg.
+        #[arg(long, value_name = "KG", conflicts_with = "cell", requires = "payload")]
+        moving_mass: Option<f64>,
+        /// Effective payload m_L (tool, gripper and part), kg.
+        #[arg(long, value_name = "KG", requires = "moving_mass")]
+        payload: Option<f64>,
+        /// Smallest robot contact area for the pressure limit, m² (default 1 cm²).
+        #[arg(long, value_name = "M2", conflicts_with = "cell")]
+        contact_area: Option<f64>,
+        /// Overall stopping time T of the machine and the protective device, s.
+        #[arg(long, value_name = "S", requires = "resolution", conflicts_with_all = ["cell", "moving_mass"])]
+        stop_time: Option<f64>,
+        /// Detection capability (resolution) d of the light curtain, m.
+        #[arg(long, value_name = "M", requires = "stop_time")]
+        resolution: Option<f64>,
+        /// Edition of ISO 13855 (2024 is refused until its tables are verified).
+        #[arg(long, default_value = "2010", value_name = "YEAR")]
+        edition: String,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -64,8 +94,7 @@ fn run(cli: Cli) -> Result<i32, Error> {
             let scene = Scene::build(&cell)?;
             let report = inspect(&cell, &scene);
             if json {
-                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Runtime(format!("cannot write JSON: {e}")))?;
-                println!("{text}");
+                println!("{}", to_json(&report)?);
             } else {
                 print!("{}", render_tables(&cell, &scene, &report));
             }
@@ -81,7 +110,7 @@ fn run(cli: Cli) -> Result<i32, Error> {
             // Everything is rendered before anything is written: no partial output.
             let text = match format {
                 Format::Table => render_table(&report),
-                Format::Json => serde_json::to_string_pretty(&report).map_err(|e| Error::Runtime(format!("cannot write JSON: {e}")))? + "\n",
+                Format::Json => to_json(&report)? + "\n",
                 Format::Md => render_markdown(&report, &cell, &model),
             };
             if let Some(path) = svg {
@@ -91,7 +120,57 @@ fn run(cli: Cli) -> Result<i32, Error> {
             print!("{text}");
             Ok(if report.summary.accepted { EXIT_OK } else { EXIT_UNACCEPTABLE })
         }
+        Command::Limits { cell, moving_mass, payload, contact_area, stop_time, resolution, edition, json } => {
+            limits(cell, moving_mass, payload, contact_area, stop_time, resolution, &edition, json)
+        }
     }
+}
+
+/// `riskrl limits`: one of the two calculators, chosen by the flags.
+#[allow(clippy::too_many_arguments)]
+fn limits(
+    cell: Option<PathBuf>,
+    moving_mass: Option<f64>,
+    payload: Option<f64>,
+    contact_area: Option<f64>,
+    stop_time: Option<f64>,
+    resolution: Option<f64>,
+    edition: &str,
+    json: bool,
+) -> Result<i32, Error> {
+    let usage = |m: String| Error::Input(InputError::new(std::path::Path::new("command line"), "", m));
+    if let (Some(t), Some(d)) = (stop_time, resolution) {
+        let ed: Iso13855Edition = edition.parse().map_err(|e: riskrl::limits::LimitsError| usage(e.to_string()))?;
+        let dist = iso13855_min_distance(t, d, ed).map_err(|e| usage(e.to_string()))?;
+        if json {
+            println!("{}", to_json(&serde_json::json!({ "iso13855": dist }))?);
+        } else {
+            print!("{}", render_min_distance(&dist, t, d));
+        }
+        return Ok(EXIT_OK);
+    }
+    let (body, m, l, area) = match (cell, moving_mass, payload) {
+        (Some(path), _, _) => {
+            let cell = Cell::load(&path)?;
+            let robot = riskrl::robot::Robot::load(&cell)?;
+            let body = cell.file.risk.body_model(&cell.path)?;
+            let r = &cell.file.robot;
+            (body, robot.moving_mass_kg(r.moving_mass), r.payload_kg, r.contact_area_m2)
+        }
+        (None, Some(m), Some(l)) => (BodyModel::iso_ts_15066(), m, l, contact_area.unwrap_or(1.0e-4)),
+        _ => return Err(usage("give a cell file, or --moving-mass and --payload, or --stop-time and --resolution".into())),
+    };
+    let table = speed_limits(&body, m, l, area).map_err(|e| usage(e.to_string()))?;
+    if json {
+        println!("{}", to_json(&table)?);
+    } else {
+        print!("{}", render_speed_limits(&table, &body));
+    }
+    Ok(EXIT_OK)
+}
+
+fn to_json<T: serde::Serialize>(value: &T) -> Result<String, Error> {
+    serde_json::to_string_pretty(value).map_err(|e| Error::Runtime(format!("cannot write JSON: {e}")))
 }
 
 fn main() -> ExitCode {

@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::access::{AccessScratch, Entry, accessible_area};
 use crate::body::{BodyModel, BodyRegion};
 use crate::cell::{Cell, Exposure, MatrixSpec};
-use crate::contact::{FixedSurfaces, floor_ahead};
+use crate::contact::{FixedSurfaces, SurfaceHit, floor_ahead};
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_polygon_centers};
 use crate::limits::{ContactType, PermissibleSpeed, effective_robot_mass_kg, permissible_speed};
@@ -554,7 +554,9 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGr
         // Travel until stopped: reaction at full speed, then linear braking.
         let travel = speed * (reaction + braking / 2.0);
         let dir = v / v.norm();
-        let mut ahead: Option<(Option<crate::contact::SurfaceHit>, Option<f64>)> = None;
+        let other = scene.point_vel_other[t * np + n];
+        let other_dir = (other.norm() * sr >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
+        let mut ahead: Option<(Option<SurfaceHit>, Option<f64>)> = None;
         fs.po_max = [0.0; 12];
         for (f, area) in model.areas.iter().enumerate() {
             if !area.active[t] {
@@ -572,9 +574,7 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGr
                     continue;
                 }
                 let po = count as f64 / model.discs[d].cells as f64;
-                let (hit, floor) = *ahead.get_or_insert_with(|| {
-                    (cond.surfaces.nearest_ahead(&p, &dir, max_gap + travel), floor_ahead(&p, &dir))
-                });
+                let (hit, floor) = *ahead.get_or_insert_with(|| surfaces_ahead(&cond.surfaces, &p, dir, other_dir, max_gap + travel));
                 let gap = limits.crushing_gap_m();
                 let cause = match (hit, floor) {
                     (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface { surface: h.surface, distance_m: h.distance_m, gap_m: gap, travel_m: travel },
@@ -622,6 +622,32 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGr
         po_sum += fs.po_max.iter().sum::<f64>();
     }
     FrameResult { worst, r_grid, po_sum, r_sum, r_entries }
+}
+
+/// The nearest fixed surface and the floor ahead of a point, looking along its motion
+/// on both sides of the frame (the farther-moving side and, if it moves, the other).
+fn surfaces_ahead(
+    surfaces: &FixedSurfaces,
+    p: &nalgebra::Point3<f64>,
+    dir: nalgebra::Vector3<f64>,
+    other_dir: Option<nalgebra::Vector3<f64>>,
+    max_m: f64,
+) -> (Option<SurfaceHit>, Option<f64>) {
+    let nearest = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        (x, y) => x.or(y),
+    };
+    let mut hit = surfaces.nearest_ahead(p, &dir, max_m);
+    let mut floor = floor_ahead(p, &dir);
+    if let Some(d) = other_dir {
+        if let Some(h) = surfaces.nearest_ahead(p, &d, max_m) {
+            if hit.is_none_or(|b| h.distance_m < b.distance_m) {
+                hit = Some(h);
+            }
+        }
+        floor = nearest(floor, floor_ahead(p, &d));
+    }
+    (hit, floor)
 }
 
 /// The cycle time CT = Σ_t Δt / SR_t, s. For an open path the end frames count half

@@ -137,6 +137,10 @@ pub struct Scene {
     pub point_pos: Vec<Point3<f64>>,
     /// Velocities of the surface points (the larger one-sided difference), m/s.
     pub point_vel: Vec<Vector3<f64>>,
+    /// The other one-sided difference of each point, m/s: the motion on the other side
+    /// of the frame. Contact-type checks look along both, because on a steady arc the
+    /// two are equally long and which one is "larger" is a rounding accident.
+    pub point_vel_other: Vec<Vector3<f64>>,
     pub tcp_pos: Vec<Point3<f64>>,
     pub tcp_vel: Vec<Vector3<f64>>,
     /// Stop time T_s per frame at full speed, s.
@@ -230,12 +234,12 @@ impl Scene {
                 *o = poses[*l as usize] * p;
             }
         });
-        let point_vel = larger_differences(&point_pos, np, n_frames, frame_dt_s, &neighbours);
+        let (point_vel, point_vel_other) = one_sided_differences(&point_pos, np, n_frames, frame_dt_s, &neighbours);
 
         let tcp_link = robot.link_index(&spec.tcp.link).unwrap_or(robot.root);
         let tcp = Tcp { link: tcp_link, offset_m: Vector3::from(spec.tcp.xyz_m) };
         let tcp_pos: Vec<Point3<f64>> = (0..n_frames).map(|t| tcp.position(&link_pose[t * nl..(t + 1) * nl])).collect();
-        let tcp_vel = larger_differences(&tcp_pos, 1, n_frames, frame_dt_s, &neighbours);
+        let (tcp_vel, _) = one_sided_differences(&tcp_pos, 1, n_frames, frame_dt_s, &neighbours);
 
         let stopping = StoppingModel::for_cell(&robot, cell);
         let footprint = footprint_cloud(&robot, grid.cell_m / 2.0, &mut warnings);
@@ -258,6 +262,7 @@ impl Scene {
             points,
             point_pos,
             point_vel,
+            point_vel_other,
             tcp_pos,
             tcp_vel,
             stop_time_s: vec![0.0; n_frames],
@@ -397,25 +402,27 @@ impl SweepScratch {
 
 /// Velocity per frame and item as the larger of the backward and forward differences
 /// (a central difference reads zero at a turning point, where the arm is often
-/// closest to people: not conservative). `pos` is `[t * per_frame + i]`.
-fn larger_differences(
+/// closest to people: not conservative), and the smaller one beside it. `pos` is
+/// `[t * per_frame + i]`.
+fn one_sided_differences(
     pos: &[Point3<f64>],
     per_frame: usize,
     frames: usize,
     dt: f64,
     neighbours: &(dyn Fn(usize) -> (Option<usize>, Option<usize>) + Sync),
-) -> Vec<Vector3<f64>> {
-    let mut vel = vec![Vector3::zeros(); frames * per_frame];
-    vel.par_chunks_mut(per_frame).enumerate().for_each(|(t, out)| {
+) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+    let mut larger = vec![Vector3::zeros(); frames * per_frame];
+    let mut smaller = vec![Vector3::zeros(); frames * per_frame];
+    larger.par_chunks_mut(per_frame).zip(smaller.par_chunks_mut(per_frame)).enumerate().for_each(|(t, (big, small))| {
         let (prev, next) = neighbours(t);
-        for (i, o) in out.iter_mut().enumerate() {
+        for i in 0..per_frame {
             let here = pos[t * per_frame + i];
             let back = prev.map(|p| (here - pos[p * per_frame + i]) / dt).unwrap_or_else(Vector3::zeros);
             let fwd = next.map(|n| (pos[n * per_frame + i] - here) / dt).unwrap_or_else(Vector3::zeros);
-            *o = if fwd.norm_squared() > back.norm_squared() { fwd } else { back };
+            (big[i], small[i]) = if fwd.norm_squared() > back.norm_squared() { (fwd, back) } else { (back, fwd) };
         }
     });
-    vel
+    (larger, smaller)
 }
 
 /// `count` points area-weighted over all link surfaces, seeded and deterministic.
