@@ -5,6 +5,7 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use riskrl::cell::Cell;
+use riskrl::risk::{Conditions, RiskModel, assess};
 use riskrl::scene::Scene;
 
 fn example() -> std::path::PathBuf {
@@ -21,9 +22,27 @@ fn load_and_build(c: &mut Criterion) {
     });
 }
 
+fn assessment(c: &mut Criterion) {
+    let path = example();
+    c.bench_function("assess from the cell file (workspace-sharing)", |b| {
+        b.iter(|| {
+            let cell = Cell::load(&path).expect("example loads");
+            let scene = Scene::build(&cell).expect("scene builds");
+            let model = RiskModel::new(&cell, &scene).expect("risk model");
+            let conditions = Conditions::baseline(&cell, &scene);
+            assess(&scene, &model, &conditions)
+        })
+    });
+    let cell = Cell::load(&path).expect("example loads");
+    let scene = Scene::build(&cell).expect("scene builds");
+    let model = RiskModel::new(&cell, &scene).expect("risk model");
+    let conditions = Conditions::baseline(&cell, &scene);
+    c.bench_function("risk computation on a built scene (workspace-sharing)", |b| b.iter(|| assess(&scene, &model, &conditions)));
+}
+
 criterion_group! {
     name = pipeline;
     config = Criterion::default().sample_size(30);
-    targets = load_and_build
+    targets = load_and_build, assessment
 }
 criterion_main!(pipeline);

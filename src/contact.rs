@@ -90,10 +90,10 @@ impl FixedSurfaces {
         let ray = Ray::new(*origin, *direction);
         let mut best: Option<SurfaceHit> = None;
         for (i, s) in self.surfaces.iter().enumerate() {
-            if let Some(toi) = s.shape.cast_ray(&s.pose, &ray, max_m, false) {
-                if best.is_none_or(|b| toi < b.distance_m) {
-                    best = Some(SurfaceHit { surface: i, distance_m: toi });
-                }
+            if let Some(toi) = s.shape.cast_ray(&s.pose, &ray, max_m, false)
+                && best.is_none_or(|b| toi < b.distance_m)
+            {
+                best = Some(SurfaceHit { surface: i, distance_m: toi });
             }
         }
         best

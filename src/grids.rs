@@ -308,7 +308,7 @@ mod distance_tests {
         squared_distance_transform(&g, &mut out, &mut DistanceScratch::default());
         for y in 0..9 {
             for x in 0..13 {
-                let want = g.iter_set().map(|(sx, sy)| ((sx as f64 - x as f64).powi(2) + (sy as f64 - y as f64).powi(2))).fold(f64::INFINITY, f64::min);
+                let want = g.iter_set().map(|(sx, sy)| (sx as f64 - x as f64).powi(2) + (sy as f64 - y as f64).powi(2)).fold(f64::INFINITY, f64::min);
                 assert_eq!(out[y * 13 + x], want, "({x},{y})");
             }
         }

@@ -6,6 +6,10 @@
 //! [`kinematics`] for poses); the [`trajectory`] is resampled into the per-frame
 //! [`scene`], whose footprints live on [`grids`].
 
+// Numeric kernels index several parallel arrays with one loop variable; iterator
+// chains would hide which arrays move together.
+#![allow(clippy::needless_range_loop)]
+
 pub mod access;
 pub mod body;
 pub mod cell;

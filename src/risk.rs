@@ -356,31 +356,80 @@ struct FrameResult {
     r_entries: u64,
 }
 
-/// Per-frame buffers.
-struct FrameScratch {
-    counts: Vec<Vec<u32>>,
-    prefix: Vec<u32>,
-    padded: Vec<u8>,
-    po_max: [f64; 12],
+/// For every cell of the grid padded by the largest reach, how many cells of a mask
+/// (HAA ∩ area) lie within each reach disc: discs as sums of row spans over row prefix
+/// sums (integral images), so no point ever loops over its disc.
+struct DiscCounts {
+    /// `per_disc[d][py * padded_nx + px]`, padded_nx = nx + 2 · pad.
+    per_disc: Vec<Vec<u32>>,
+}
+
+impl DiscCounts {
+    fn new(grid: &crate::cell::Grid, model: &RiskModel, haa: &BitGrid, area: &BitGrid) -> DiscCounts {
+        let (nx, ny, pad) = (grid.nx, grid.ny, model.pad);
+        let (px_n, py_n) = (nx + 2 * pad, ny + 2 * pad);
+        // prefix[y * (px_n + 1) + x] = number of mask cells in padded row y before column x.
+        let mut prefix = vec![0u32; py_n * (px_n + 1)];
+        for y in 0..py_n {
+            for x in 0..px_n {
+                let inside = y >= pad && y < ny + pad && x >= pad && x < nx + pad && {
+                    let (ix, iy) = (x - pad, y - pad);
+                    haa.get(ix, iy) && area.get(ix, iy)
+                };
+                prefix[y * (px_n + 1) + x + 1] = prefix[y * (px_n + 1) + x] + inside as u32;
+            }
+        }
+        let per_disc = model
+            .discs
+            .iter()
+            .map(|disc| {
+                let mut counts = vec![0u32; px_n * py_n];
+                let r = disc.radius as i64;
+                for y in 0..py_n as i64 {
+                    for (k, &w) in disc.half_widths.iter().enumerate() {
+                        let yy = y + k as i64 - r;
+                        if yy < 0 || yy >= py_n as i64 {
+                            continue;
+                        }
+                        let row = &prefix[yy as usize * (px_n + 1)..(yy as usize + 1) * (px_n + 1)];
+                        let out = &mut counts[y as usize * px_n..(y as usize + 1) * px_n];
+                        for (x, o) in out.iter_mut().enumerate() {
+                            let x0 = x.saturating_sub(w);
+                            let x1 = (x + w + 1).min(px_n);
+                            *o += row[x1] - row[x0];
+                        }
+                    }
+                }
+                counts
+            })
+            .collect();
+        DiscCounts { per_disc }
+    }
 }
 
 /// Runs the risk model of DESIGN §4 on a scene under given conditions.
 pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment {
     let grid = &scene.grid;
     let n_frames = scene.frames();
-    // HAA per frame; identical blocked grids share one computation.
-    let mut haa: Vec<BitGrid> = Vec::with_capacity(n_frames);
+    // HAA per frame; frames with the same blocked cells share one computation.
+    let mut distinct_haa: Vec<BitGrid> = Vec::new();
+    let mut haa_id: Vec<usize> = Vec::with_capacity(n_frames);
     let mut scratch = AccessScratch::default();
     for t in 0..n_frames {
-        if t > 0 && cond.blocked[t] == cond.blocked[t - 1] {
-            let prev = haa[t - 1].clone();
-            haa.push(prev);
+        if let Some(prev) = (0..t).rev().find(|&p| cond.blocked[p] == cond.blocked[t]) {
+            haa_id.push(haa_id[prev]);
             continue;
         }
         let mut out = BitGrid::for_grid(grid);
         accessible_area(grid, &cond.blocked[t], model.clearance_m, &model.entry, &mut scratch, &mut out);
-        haa.push(out);
+        haa_id.push(distinct_haa.len());
+        distinct_haa.push(out);
     }
+    let haa: Vec<BitGrid> = haa_id.iter().map(|&i| distinct_haa[i].clone()).collect();
+    // Disc counts of (HAA ∩ area) per distinct HAA, area and reach.
+    let pairs: Vec<(usize, usize)> = (0..distinct_haa.len()).flat_map(|h| (0..model.areas.len()).map(move |f| (h, f))).collect();
+    let counts: Vec<DiscCounts> = pairs.par_iter().map(|&(h, f)| DiscCounts::new(grid, model, &distinct_haa[h], &model.areas[f].cells)).collect();
+    let counts_of = |t: usize, f: usize| &counts[haa_id[t] * model.areas.len() + f];
     let mut mhaa_blocked = Vec::new();
     for (m, (_, cells)) in model.mandatory.iter().enumerate() {
         for (t, h) in haa.iter().enumerate() {
@@ -393,13 +442,7 @@ pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment
     let n_areas = model.areas.len();
     let n_links = scene.robot.links.len();
     let slots = n_areas * 12 * n_links;
-    let results: Vec<FrameResult> = (0..n_frames)
-        .into_par_iter()
-        .map_init(
-            || FrameScratch { counts: Vec::new(), prefix: Vec::new(), padded: Vec::new(), po_max: [0.0; 12] },
-            |fs, t| assess_frame(scene, model, cond, &haa[t], t, slots, fs),
-        )
-        .collect();
+    let results: Vec<FrameResult> = (0..n_frames).into_par_iter().map(|t| assess_frame(scene, model, cond, &|f| counts_of(t, f), t, slots)).collect();
 
     let cells = grid.len();
     let mut r_grid = vec![0u8; n_frames * cells];
@@ -471,63 +514,11 @@ fn frame_runs(frames: &[Option<Contact>], cycle: bool) -> Vec<[usize; 2]> {
     runs
 }
 
-fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGrid, t: usize, slots: usize, fs: &mut FrameScratch) -> FrameResult {
+fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_of: &dyn Fn(usize) -> &'a DiscCounts, t: usize, slots: usize) -> FrameResult {
     let grid = &scene.grid;
-    let (nx, ny, pad) = (grid.nx, grid.ny, model.pad);
-    let (px_n, py_n) = (nx + 2 * pad, ny + 2 * pad);
+    let (nx, pad) = (grid.nx, model.pad);
+    let (px_n, py_n) = (nx + 2 * pad, grid.ny + 2 * pad);
     let n_links = scene.robot.links.len();
-    let n_areas = model.areas.len();
-    // Disc counts of (HAA ∩ area) per area and reach, on the grid padded by the
-    // largest reach so that points just outside the grid see areas at its edge.
-    let n_discs = model.discs.len();
-    fs.counts.resize_with(n_areas * n_discs, Vec::new);
-    for (f, area) in model.areas.iter().enumerate() {
-        if !area.active[t] {
-            continue;
-        }
-        fs.padded.clear();
-        fs.padded.resize(px_n * py_n, 0);
-        for iy in 0..ny {
-            for ix in 0..nx {
-                if haa.get(ix, iy) && area.cells.get(ix, iy) {
-                    fs.padded[(iy + pad) * px_n + ix + pad] = 1;
-                }
-            }
-        }
-        // Row prefix sums: prefix[y * (px_n + 1) + x] = Σ padded[y][..x].
-        fs.prefix.clear();
-        fs.prefix.resize(py_n * (px_n + 1), 0);
-        for y in 0..py_n {
-            for x in 0..px_n {
-                fs.prefix[y * (px_n + 1) + x + 1] = fs.prefix[y * (px_n + 1) + x] + fs.padded[y * px_n + x] as u32;
-            }
-        }
-        for (d, disc) in model.discs.iter().enumerate() {
-            let counts = &mut fs.counts[f * n_discs + d];
-            counts.clear();
-            counts.resize(px_n * py_n, 0);
-            let r = disc.radius as i64;
-            for y in 0..py_n as i64 {
-                for x in 0..px_n as i64 {
-                    let mut sum = 0u32;
-                    for (k, &w) in disc.half_widths.iter().enumerate() {
-                        let yy = y + k as i64 - r;
-                        if yy < 0 || yy >= py_n as i64 {
-                            continue;
-                        }
-                        let x0 = (x - w as i64).max(0) as usize;
-                        let x1 = ((x + w as i64 + 1) as usize).min(px_n);
-                        if x0 < x1 {
-                            let row = yy as usize * (px_n + 1);
-                            sum += fs.prefix[row + x1] - fs.prefix[row + x0];
-                        }
-                    }
-                    counts[y as usize * px_n + x as usize] = sum;
-                }
-            }
-        }
-    }
-
     let mut worst: Vec<Option<Contact>> = vec![None; slots];
     let mut r_grid = vec![0u8; grid.len()];
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
@@ -557,7 +548,7 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGr
         let other = scene.point_vel_other[t * np + n];
         let other_dir = (other.norm() * sr >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
         let mut ahead: Option<(Option<SurfaceHit>, Option<f64>)> = None;
-        fs.po_max = [0.0; 12];
+        let mut po_max = [0.0f64; 12];
         for (f, area) in model.areas.iter().enumerate() {
             if !area.active[t] {
                 continue;
@@ -569,7 +560,7 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGr
                     continue;
                 }
                 let d = model.region_disc[region.index()];
-                let count = fs.counts[f * model.discs.len() + d][padded_index];
+                let count = counts_of(f).per_disc[d][padded_index];
                 if count == 0 {
                     continue;
                 }
@@ -614,12 +605,12 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, haa: &BitGr
                 if let Some(i) = in_grid {
                     r_grid[i] = r_grid[i].max(level);
                 }
-                fs.po_max[region.index()] = fs.po_max[region.index()].max(po);
+                po_max[region.index()] = po_max[region.index()].max(po);
                 r_sum += level as u64;
                 r_entries += 1;
             }
         }
-        po_sum += fs.po_max.iter().sum::<f64>();
+        po_sum += po_max.iter().sum::<f64>();
     }
     FrameResult { worst, r_grid, po_sum, r_sum, r_entries }
 }
@@ -640,10 +631,10 @@ fn surfaces_ahead(
     let mut hit = surfaces.nearest_ahead(p, &dir, max_m);
     let mut floor = floor_ahead(p, &dir);
     if let Some(d) = other_dir {
-        if let Some(h) = surfaces.nearest_ahead(p, &d, max_m) {
-            if hit.is_none_or(|b| h.distance_m < b.distance_m) {
-                hit = Some(h);
-            }
+        if let Some(h) = surfaces.nearest_ahead(p, &d, max_m)
+            && hit.is_none_or(|b| h.distance_m < b.distance_m)
+        {
+            hit = Some(h);
         }
         floor = nearest(floor, floor_ahead(p, &d));
     }

@@ -528,10 +528,10 @@ fn check_limits(robot: &Robot, cell: &Cell, map: &JointMap, path: &JointPath, wa
         }
     };
     for (name, v) in &cell.file.robot.hold {
-        if let Some(j) = robot.joint_index(name) {
-            if outside(j, *v) {
-                report(&cell.path, format!("robot.hold.{name}"), describe(j, *v))?;
-            }
+        if let Some(j) = robot.joint_index(name)
+            && outside(j, *v)
+        {
+            report(&cell.path, format!("robot.hold.{name}"), describe(j, *v))?;
         }
     }
     for (k, row) in wp.q.iter().enumerate() {

@@ -1,6 +1,8 @@
 //! Forward kinematics against `shared/robots/fk_reference.json`, computed
 //! independently (pinocchio, pybullet, yourdfpy agree within 1e-7 m).
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion};
