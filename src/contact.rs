@@ -83,9 +83,9 @@ impl FixedSurfaces {
     }
 
     /// The nearest surface hit by the ray from `origin` along the unit `direction`
-    /// within `max_m`. Surfaces the point is already inside are ignored (the point
-    /// itself is then where the body would be caught, which the sampling of the
-    /// trajectory cannot resolve).
+    /// within `max_m`. A point already inside a solid (the robot passing through a
+    /// component: a layout error) gets the distance to where the ray leaves it, so such
+    /// contacts lean towards clamping, the conservative side.
     pub fn nearest_ahead(&self, origin: &Point3<f64>, direction: &Vector3<f64>, max_m: f64) -> Option<SurfaceHit> {
         let ray = Ray::new(*origin, *direction);
         let mut best: Option<SurfaceHit> = None;

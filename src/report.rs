@@ -48,7 +48,7 @@ pub struct HazardEntry {
     /// Times of those frames, s.
     pub time: [f64; 2],
     pub speed_mps: f64,
-    /// `null` where no speed is permissible (skull/forehead, face).
+    /// `null` where no speed is permissible (skull/forehead and face, any contact type).
     pub permissible_mps: Option<f64>,
     pub severity: u8,
     pub exposure: u8,

@@ -223,6 +223,9 @@ pub struct Conditions {
     pub stop_time_s: Vec<f64>,
     /// Surfaces a body part can be clamped against.
     pub surfaces: FixedSurfaces,
+    /// Cells reach cannot pass, per frame: effective detection barriers (reaching
+    /// through one trips the stop). Empty grids when there are none.
+    pub reach_obstacles: Vec<BitGrid>,
 }
 
 impl Conditions {
@@ -233,6 +236,7 @@ impl Conditions {
             speed_ratio: vec![1.0; n],
             stop_time_s: scene.stop_time_s.clone(),
             surfaces: FixedSurfaces::from_components(&cell.components),
+            reach_obstacles: vec![BitGrid::for_grid(&cell.grid); n],
         }
     }
 }
@@ -359,52 +363,118 @@ struct FrameResult {
 /// For every cell of the grid padded by the largest reach, how many cells of a mask
 /// (HAA ∩ area) lie within each reach disc: discs as sums of row spans over row prefix
 /// sums (integral images), so no point ever loops over its disc.
+///
+/// Effective detection barriers stop reach: the floor is split into the regions they
+/// separate, and a point only counts mask cells of its own region. Where a barrier
+/// leaves a way round, the regions stay one and reach round its end is counted by
+/// straight-line distance (an over-estimate of PO: conservative).
 struct DiscCounts {
-    /// `per_disc[d][py * padded_nx + px]`, padded_nx = nx + 2 · pad.
-    per_disc: Vec<Vec<u32>>,
+    /// Region of each grid cell (`u16::MAX` on a barrier cell); empty without barriers.
+    region_of: Vec<u16>,
+    /// `per_region[k][d][py * padded_nx + px]`; the last entry counts the whole mask
+    /// (points on a barrier cell or outside the grid).
+    per_region: Vec<Vec<Vec<u32>>>,
 }
 
 impl DiscCounts {
-    fn new(grid: &crate::cell::Grid, model: &RiskModel, haa: &BitGrid, area: &BitGrid) -> DiscCounts {
-        let (nx, ny, pad) = (grid.nx, grid.ny, model.pad);
-        let (px_n, py_n) = (nx + 2 * pad, ny + 2 * pad);
-        // prefix[y * (px_n + 1) + x] = number of mask cells in padded row y before column x.
-        let mut prefix = vec![0u32; py_n * (px_n + 1)];
-        for y in 0..py_n {
-            for x in 0..px_n {
-                let inside = y >= pad && y < ny + pad && x >= pad && x < nx + pad && {
-                    let (ix, iy) = (x - pad, y - pad);
-                    haa.get(ix, iy) && area.get(ix, iy)
-                };
-                prefix[y * (px_n + 1) + x + 1] = prefix[y * (px_n + 1) + x] + inside as u32;
-            }
+    fn new(grid: &crate::cell::Grid, model: &RiskModel, haa: &BitGrid, area: &BitGrid, obstacles: &BitGrid) -> DiscCounts {
+        let (nx, ny) = (grid.nx, grid.ny);
+        let region_of = if obstacles.count() == 0 { Vec::new() } else { label_regions(obstacles) };
+        let regions = region_of.iter().filter(|&&r| r != u16::MAX).map(|&r| r as usize + 1).max().unwrap_or(0);
+        let mut per_region = Vec::with_capacity(regions + 1);
+        for k in 0..=regions {
+            // k == regions: the whole mask.
+            let in_mask = |ix: usize, iy: usize| {
+                haa.get(ix, iy) && area.get(ix, iy) && (k == regions || region_of[iy * nx + ix] as usize == k)
+            };
+            per_region.push(disc_counts(model, nx, ny, &in_mask));
         }
-        let per_disc = model
-            .discs
-            .iter()
-            .map(|disc| {
-                let mut counts = vec![0u32; px_n * py_n];
-                let r = disc.radius as i64;
-                for y in 0..py_n as i64 {
-                    for (k, &w) in disc.half_widths.iter().enumerate() {
-                        let yy = y + k as i64 - r;
-                        if yy < 0 || yy >= py_n as i64 {
-                            continue;
-                        }
-                        let row = &prefix[yy as usize * (px_n + 1)..(yy as usize + 1) * (px_n + 1)];
-                        let out = &mut counts[y as usize * px_n..(y as usize + 1) * px_n];
-                        for (x, o) in out.iter_mut().enumerate() {
-                            let x0 = x.saturating_sub(w);
-                            let x1 = (x + w + 1).min(px_n);
-                            *o += row[x1] - row[x0];
-                        }
+        DiscCounts { region_of, per_region }
+    }
+
+    /// Mask cells within disc `d` of padded cell `padded_index`, seen from grid cell
+    /// `cell` (`None` outside the grid).
+    fn count(&self, d: usize, padded_index: usize, cell: Option<usize>) -> u32 {
+        let whole = self.per_region.len() - 1;
+        let k = match (self.region_of.is_empty(), cell) {
+            (true, _) | (false, None) => whole,
+            (false, Some(c)) => match self.region_of[c] {
+                u16::MAX => whole,
+                r => r as usize,
+            },
+        };
+        self.per_region[k][d][padded_index]
+    }
+}
+
+/// Disc counts of the cells where `in_mask` holds, for every reach disc of the model.
+fn disc_counts(model: &RiskModel, nx: usize, ny: usize, in_mask: &dyn Fn(usize, usize) -> bool) -> Vec<Vec<u32>> {
+    let pad = model.pad;
+    let (px_n, py_n) = (nx + 2 * pad, ny + 2 * pad);
+    // prefix[y * (px_n + 1) + x] = number of mask cells in padded row y before column x.
+    let mut prefix = vec![0u32; py_n * (px_n + 1)];
+    for y in 0..py_n {
+        for x in 0..px_n {
+            let inside = y >= pad && y < ny + pad && x >= pad && x < nx + pad && in_mask(x - pad, y - pad);
+            prefix[y * (px_n + 1) + x + 1] = prefix[y * (px_n + 1) + x] + inside as u32;
+        }
+    }
+    model
+        .discs
+        .iter()
+        .map(|disc| {
+            let mut counts = vec![0u32; px_n * py_n];
+            let r = disc.radius as i64;
+            for y in 0..py_n as i64 {
+                for (k, &w) in disc.half_widths.iter().enumerate() {
+                    let yy = y + k as i64 - r;
+                    if yy < 0 || yy >= py_n as i64 {
+                        continue;
+                    }
+                    let row = &prefix[yy as usize * (px_n + 1)..(yy as usize + 1) * (px_n + 1)];
+                    let out = &mut counts[y as usize * px_n..(y as usize + 1) * px_n];
+                    for (x, o) in out.iter_mut().enumerate() {
+                        let x0 = x.saturating_sub(w);
+                        let x1 = (x + w + 1).min(px_n);
+                        *o += row[x1] - row[x0];
                     }
                 }
-                counts
-            })
-            .collect();
-        DiscCounts { per_disc }
+            }
+            counts
+        })
+        .collect()
+}
+
+/// 8-connected regions of the cells that are not obstacles; obstacle cells get
+/// `u16::MAX`. Barriers are 4-connected supercover lines, so nothing leaks diagonally.
+fn label_regions(obstacles: &BitGrid) -> Vec<u16> {
+    let (nx, ny) = (obstacles.nx, obstacles.ny);
+    let mut label = vec![u16::MAX; nx * ny];
+    let mut next: u16 = 0;
+    let mut stack = Vec::new();
+    for start in 0..nx * ny {
+        if obstacles.get_index(start) || label[start] != u16::MAX {
+            continue;
+        }
+        label[start] = next;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            let (x, y) = ((i % nx) as i64, (i / nx) as i64);
+            for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                let (qx, qy) = (x + dx, y + dy);
+                if qx < 0 || qy < 0 || qx >= nx as i64 || qy >= ny as i64 {
+                    continue;
+                }
+                let q = qy as usize * nx + qx as usize;
+                if !obstacles.get_index(q) && label[q] == u16::MAX {
+                    label[q] = next;
+                    stack.push(q);
+                }
+            }
+        }
+        next = next.saturating_add(1).min(u16::MAX - 1);
     }
+    label
 }
 
 /// Runs the risk model of DESIGN §4 on a scene under given conditions.
@@ -416,7 +486,8 @@ pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment
     let mut haa_id: Vec<usize> = Vec::with_capacity(n_frames);
     let mut scratch = AccessScratch::default();
     for t in 0..n_frames {
-        if let Some(prev) = (0..t).rev().find(|&p| cond.blocked[p] == cond.blocked[t]) {
+        let same = |p: usize| cond.blocked[p] == cond.blocked[t] && cond.reach_obstacles[p] == cond.reach_obstacles[t];
+        if let Some(prev) = (0..t).rev().find(|&p| same(p)) {
             haa_id.push(haa_id[prev]);
             continue;
         }
@@ -426,9 +497,14 @@ pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment
         distinct_haa.push(out);
     }
     let haa: Vec<BitGrid> = haa_id.iter().map(|&i| distinct_haa[i].clone()).collect();
+    // The frame whose obstacles each distinct HAA goes with.
+    let first_frame: Vec<usize> = (0..distinct_haa.len()).map(|h| haa_id.iter().position(|&i| i == h).unwrap_or(0)).collect();
     // Disc counts of (HAA ∩ area) per distinct HAA, area and reach.
     let pairs: Vec<(usize, usize)> = (0..distinct_haa.len()).flat_map(|h| (0..model.areas.len()).map(move |f| (h, f))).collect();
-    let counts: Vec<DiscCounts> = pairs.par_iter().map(|&(h, f)| DiscCounts::new(grid, model, &distinct_haa[h], &model.areas[f].cells)).collect();
+    let counts: Vec<DiscCounts> = pairs
+        .par_iter()
+        .map(|&(h, f)| DiscCounts::new(grid, model, &distinct_haa[h], &model.areas[f].cells, &cond.reach_obstacles[first_frame[h]]))
+        .collect();
     let counts_of = |t: usize, f: usize| &counts[haa_id[t] * model.areas.len() + f];
     let mut mhaa_blocked = Vec::new();
     for (m, (_, cells)) in model.mandatory.iter().enumerate() {
@@ -560,7 +636,7 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
                     continue;
                 }
                 let d = model.region_disc[region.index()];
-                let count = counts_of(f).per_disc[d][padded_index];
+                let count = counts_of(f).count(d, padded_index, in_grid);
                 if count == 0 {
                     continue;
                 }
@@ -575,11 +651,11 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
                     _ => ContactCause::Free { gap_m: gap, travel_m: travel },
                 };
                 let contact = cause.contact();
-                let perm = &model.permissible[region.index()];
-                let permissible = perm.for_contact(contact);
-                // Skull/forehead and face: no speed makes contact acceptable (DESIGN §4.5).
+                // Skull/forehead and face: no speed makes contact acceptable (DESIGN §4.5,
+                // ISO/TS 15066 A.3.2), whatever the body model says of their limits.
                 let head = matches!(region, BodyRegion::Skull | BodyRegion::Face);
-                let rho = if head { None } else { permissible.map(|vp| speed / vp) };
+                let permissible = if head { None } else { model.permissible[region.index()].for_contact(contact) };
+                let rho = permissible.map(|vp| speed / vp);
                 let se = severity(rho);
                 let fr = exposure_factor(area.exposure);
                 let pr = probability_factor(po);

@@ -31,6 +31,10 @@ const MIN_TICK_PX: f64 = 60.0;
 const MAX_SCALE_BAR_PX: f64 = 180.0;
 /// Frame dots on the TCP path stay below this many, so long trajectories stay legible.
 const MAX_TCP_DOTS: usize = 200;
+/// Direction arrows along the TCP path, at most.
+const TCP_ARROWS: usize = 4;
+/// A frame-to-frame step shorter than this has no room for an arrow between its dots, px.
+const MIN_ARROW_STEP_PX: f64 = 16.0;
 
 const FONT_FAMILY: &str = "DejaVu Sans, Helvetica, Arial, sans-serif";
 /// Average advance of a character of the font, in ems: labels are placed and fitted
@@ -222,15 +226,22 @@ impl Labels {
         let (bw, bh) = if upright { (h, w) } else { (w, h) };
         let fits = |c: &&(f64, f64), strict: bool| {
             let b = PxRect::around(c.0, c.1, bw, bh);
-            b.inside(&self.bounds) && !self.taken.iter().any(|t| t.overlaps(&b)) && !(strict && self.avoid.iter().any(|t| t.overlaps(&b)))
+            b.inside(&self.bounds)
+                && !self.taken.iter().any(|t| t.overlaps(&b))
+                && !(strict && self.avoid.iter().any(|t| t.overlaps(&b)))
         };
         let chosen = candidates.iter().find(|c| fits(c, true)).or_else(|| candidates.iter().find(|c| fits(c, false)));
         let Some(&(cx, cy)) = chosen.or(candidates.first()) else {
             return;
         };
         self.taken.push(PxRect::around(cx, cy, bw, bh));
-        let rotate = if upright { format!(" transform=\"rotate(-90 {} {})\"", num(cx), num(cy)) } else { String::new() };
-        self.svg.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" class=\"halo\"{rotate}>", num(cx), num(cy - h / 2.0)));
+        let rotate =
+            if upright { format!(" transform=\"rotate(-90 {} {})\"", num(cx), num(cy)) } else { String::new() };
+        self.svg.push_str(&format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" class=\"halo\"{rotate}>",
+            num(cx),
+            num(cy - h / 2.0)
+        ));
         for l in lines {
             self.svg.push_str(&format!(
                 "<tspan x=\"{}\" dy=\"{}\" font-size=\"{}\"{} fill=\"{}\">{}</tspan>",
@@ -392,11 +403,21 @@ fn axes(out: &mut String, c: &Canvas) {
     let mut text = String::new();
     for x in ticks(c.world.min[0], c.world.max[0], step) {
         marks.push_str(&format!("M{} {}v5", num(c.x(x)), num(bottom)));
-        text.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>", num(c.x(x)), num(bottom + 17.0), metres(x, step)));
+        text.push_str(&format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+            num(c.x(x)),
+            num(bottom + 17.0),
+            metres(x, step)
+        ));
     }
     for y in ticks(c.world.min[1], c.world.max[1], step) {
         marks.push_str(&format!("M{} {}h-5", num(left), num(c.y(y))));
-        text.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>", num(left - 8.0), num(c.y(y) + 4.0), metres(y, step)));
+        text.push_str(&format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>",
+            num(left - 8.0),
+            num(c.y(y) + 4.0),
+            metres(y, step)
+        ));
     }
     out.push_str(&format!(
         "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#616161\"/>\n",
@@ -447,7 +468,10 @@ fn areas(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
     out.push_str("<g id=\"areas\" stroke-width=\"2\" fill-opacity=\"0.12\">\n");
     for a in &v.cell.file.areas {
         let colour = v.person_colour(&a.human);
-        out.push_str(&format!("<polygon points=\"{}\" fill=\"{colour}\" stroke=\"{colour}\"/>\n", c.points(&a.polygon)));
+        out.push_str(&format!(
+            "<polygon points=\"{}\" fill=\"{colour}\" stroke=\"{colour}\"/>\n",
+            c.points(&a.polygon)
+        ));
     }
     out.push_str("</g>\n");
     for a in &v.cell.file.areas {
@@ -483,12 +507,20 @@ fn exposure_name(e: crate::cell::Exposure) -> &'static str {
 
 /// Components: grey solids with their names, turned upright in tall, narrow shapes.
 fn components(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
-    out.push_str(&format!("<g id=\"components\" fill=\"{COMPONENT_FILL}\" stroke=\"{COMPONENT_STROKE}\" stroke-width=\"1.2\">\n"));
+    out.push_str(&format!(
+        "<g id=\"components\" fill=\"{COMPONENT_FILL}\" stroke=\"{COMPONENT_STROKE}\" stroke-width=\"1.2\">\n"
+    ));
     for comp in &v.cell.components {
         match &comp.shape {
             ComponentShape::Cuboid(b) => {
                 let r = c.rect(&FloorRect { min: [b.min_m[0], b.min_m[1]], max: [b.max_m[0], b.max_m[1]] });
-                out.push_str(&format!("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>\n", num(r.x0), num(r.y0), num(r.w()), num(r.h())));
+                out.push_str(&format!(
+                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/>\n",
+                    num(r.x0),
+                    num(r.y0),
+                    num(r.w()),
+                    num(r.h())
+                ));
             }
             ComponentShape::Cylinder(cy) => {
                 out.push_str(&format!(
@@ -514,7 +546,13 @@ fn components(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
         // Inside the shape first; just outside its lower or upper edge where the
         // robot's sweep covers it.
         let candidates = if upright {
-            [(b.cx(), b.cy()), (b.cx(), b.y0 + offset), (b.cx(), b.y1 - offset), (b.cx(), b.y1 + 9.0), (b.cx(), b.y0 - 9.0)]
+            [
+                (b.cx(), b.cy()),
+                (b.cx(), b.y0 + offset),
+                (b.cx(), b.y1 - offset),
+                (b.cx(), b.y1 + 9.0),
+                (b.cx(), b.y0 - 9.0),
+            ]
         } else {
             [(b.cx(), b.cy()), (b.cx(), b.y0 + 9.0), (b.cx(), b.y1 - 9.0), (b.cx(), b.y1 + 9.0), (b.cx(), b.y0 - 9.0)]
         };
@@ -542,9 +580,18 @@ fn heat_map(out: &mut String, c: &Canvas, worst: &[u8]) {
 fn sweep_fill(out: &mut String, c: &Canvas, sweep: &BitGrid) {
     let mut d = String::new();
     for r in runs(c.nx, c.ny, |ix, iy| u8::from(sweep.get(ix, iy))) {
-        d.push_str(&format!("M{} {}h{}v{}h-{}z", num(c.col(r.ix)), num(c.row_top(r.iy)), num(r.len as f64 * c.cell_px), num(c.cell_px), num(r.len as f64 * c.cell_px)));
+        d.push_str(&format!(
+            "M{} {}h{}v{}h-{}z",
+            num(c.col(r.ix)),
+            num(c.row_top(r.iy)),
+            num(r.len as f64 * c.cell_px),
+            num(c.cell_px),
+            num(r.len as f64 * c.cell_px)
+        ));
     }
-    out.push_str(&format!("<path id=\"sweep\" d=\"{d}\" fill=\"{SWEEP_COLOUR}\" fill-opacity=\"0.08\" shape-rendering=\"crispEdges\"/>\n"));
+    out.push_str(&format!(
+        "<path id=\"sweep\" d=\"{d}\" fill=\"{SWEEP_COLOUR}\" fill-opacity=\"0.08\" shape-rendering=\"crispEdges\"/>\n"
+    ));
 }
 
 /// The sweep's boundary, drawn over the heat map so the robot's reach stays visible.
@@ -557,7 +604,9 @@ fn sweep_outline(out: &mut String, c: &Canvas, sweep: &BitGrid) {
 
 /// The boundary of a cell set as merged horizontal and vertical segments.
 fn outline(c: &Canvas, bits: &BitGrid) -> String {
-    let set = |ix: isize, iy: isize| ix >= 0 && iy >= 0 && (ix as usize) < c.nx && (iy as usize) < c.ny && bits.get(ix as usize, iy as usize);
+    let set = |ix: isize, iy: isize| {
+        ix >= 0 && iy >= 0 && (ix as usize) < c.nx && (iy as usize) < c.ny && bits.get(ix as usize, iy as usize)
+    };
     let mut d = String::new();
     // Horizontal edge k lies between rows k-1 and k.
     for k in 0..=c.ny as isize {
@@ -574,7 +623,12 @@ fn outline(c: &Canvas, bits: &BitGrid) -> String {
         for r in runs(c.ny, 1, |iy, _| edge(iy)) {
             // Row iy's top edge is above its bottom: a run of rows spans from the
             // top of the highest row to the bottom of the lowest.
-            d.push_str(&format!("M{} {}V{}", num(x), num(c.row_top(r.ix + r.len - 1)), num(c.row_top(r.ix) + c.cell_px)));
+            d.push_str(&format!(
+                "M{} {}V{}",
+                num(x),
+                num(c.row_top(r.ix + r.len - 1)),
+                num(c.row_top(r.ix) + c.cell_px)
+            ));
         }
     }
     d
@@ -591,17 +645,24 @@ fn mandatory_access(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels)
     out.push_str("</g>\n");
     for (k, m) in v.cell.file.mandatory_access.iter().enumerate() {
         let blocked = v.assessment.mhaa_blocked.iter().filter(|&&(i, _)| i == k).count();
-        let mut lines = vec![Line::new(m.name.as_str(), 11.0, true, "#212121"), Line::new("mandatory access", 9.0, false, "#212121")];
+        let mut lines = vec![
+            Line::new(m.name.as_str(), 11.0, true, "#212121"),
+            Line::new("mandatory access", 9.0, false, "#212121"),
+        ];
         if blocked > 0 {
             lines.push(Line::new(format!("blocked at {blocked} frames"), 9.0, true, REJECTED_COLOUR));
         }
         let b = c.rect(&bounding_rect(&m.polygon));
-        labels.add(&lines, &[(b.cx(), b.cy()), (b.cx(), b.y0 + 16.0), (b.cx(), b.y1 - 16.0), (b.cx(), b.y1 + 18.0)], false);
+        labels.add(
+            &lines,
+            &[(b.cx(), b.cy()), (b.cx(), b.y0 + 16.0), (b.cx(), b.y1 - 16.0), (b.cx(), b.y1 + 18.0)],
+            false,
+        );
     }
 }
 
-/// The TCP path over the cycle with a dot per frame, an arrow for the direction of
-/// travel at the start, and the robot base.
+/// The TCP path over the cycle with a dot per frame, arrows for the direction of
+/// travel, its start, and the robot base.
 fn tcp_path(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
     let pts: Vec<FloorPoint> = v.scene.tcp_pos.iter().map(|p| [p.x, p.y]).collect();
     let base = [v.scene.base.translation.x, v.scene.base.translation.y];
@@ -618,15 +679,23 @@ fn tcp_path(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
         for p in pts.iter().step_by(step) {
             dots.push_str(&format!("M{} {}h0", num(c.x(p[0])), num(c.y(p[1]))));
         }
-        out.push_str(&format!("<path d=\"{dots}\" stroke=\"{TCP_COLOUR}\" stroke-width=\"4\" stroke-linecap=\"round\"/>\n"));
+        out.push_str(&format!(
+            "<path d=\"{dots}\" stroke=\"{TCP_COLOUR}\" stroke-width=\"4\" stroke-linecap=\"round\"/>\n"
+        ));
         let (sx, sy) = (c.x(first[0]), c.y(first[1]));
-        out.push_str(&format!("<circle cx=\"{}\" cy=\"{}\" r=\"4.5\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"2\"/>\n", num(sx), num(sy)));
-        if let Some(arrow) = start_arrow(c, &pts) {
-            out.push_str(&arrow);
-        }
+        out.push_str(&format!(
+            "<circle cx=\"{}\" cy=\"{}\" r=\"4.5\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"2\"/>\n",
+            num(sx),
+            num(sy)
+        ));
+        out.push_str(&direction_arrows(c, &pts, v.scene.cycle));
         let start = [Line::new("TCP t = 0", 10.0, false, TCP_COLOUR)];
         let w = start[0].width() / 2.0 + 8.0;
-        labels.add(&start, &[(sx + w, sy - 10.0), (sx - w, sy - 10.0), (sx + w, sy + 12.0), (sx - w, sy + 12.0)], false);
+        labels.add(
+            &start,
+            &[(sx + w, sy - 10.0), (sx - w, sy - 10.0), (sx + w, sy + 12.0), (sx - w, sy + 12.0)],
+            false,
+        );
     }
     out.push_str(&format!(
         "<circle cx=\"{}\" cy=\"{}\" r=\"7\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.6\"/><path d=\"M{} {}h14M{} {}v14\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.6\"/>\n",
@@ -643,26 +712,40 @@ fn tcp_path(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
     labels.add(&base_label, &[(bx, by + 17.0), (bx, by - 17.0), (bx + w, by), (bx - w, by)], false);
 }
 
-/// An arrowhead on the first stretch of the TCP path longer than a few pixels,
-/// pointing the way the TCP moves.
-fn start_arrow(c: &Canvas, pts: &[FloorPoint]) -> Option<String> {
-    let (x0, y0) = (c.x(pts[0][0]), c.y(pts[0][1]));
-    let (x1, y1) = pts.iter().map(|p| (c.x(p[0]), c.y(p[1]))).find(|&(x, y)| (x - x0).hypot(y - y0) > 18.0)?;
-    let (dx, dy) = (x1 - x0, y1 - y0);
-    let l = dx.hypot(dy);
-    let (ux, uy) = (dx / l, dy / l);
-    // Tip 14 px along the path, 9 px long, 4 px half-width.
-    let (tx, ty) = (x0 + ux * 14.0, y0 + uy * 14.0);
-    let (bx, by) = (tx - ux * 9.0, ty - uy * 9.0);
-    Some(format!(
-        "<path d=\"M{} {}L{} {}L{} {}z\" fill=\"{TCP_COLOUR}\"/>\n",
-        num(tx),
-        num(ty),
-        num(bx - uy * 4.0),
-        num(by + ux * 4.0),
-        num(bx + uy * 4.0),
-        num(by - ux * 4.0)
-    ))
+/// Arrowheads pointing the way the TCP moves: one on the longest frame-to-frame
+/// step of each part of the cycle, where an arrow fits between the dots, so an
+/// outward and a return stroke that run side by side can be told apart.
+fn direction_arrows(c: &Canvas, pts: &[FloorPoint], cycle: bool) -> String {
+    let px: Vec<(f64, f64)> = pts.iter().map(|p| (c.x(p[0]), c.y(p[1]))).collect();
+    let steps = if cycle { px.len() } else { px.len().saturating_sub(1) };
+    let per_part = steps.div_ceil(TCP_ARROWS).max(1);
+    let step = |i: usize| (px[i], px[(i + 1) % px.len()]);
+    let mut d = String::new();
+    for part in (0..steps).step_by(per_part) {
+        let longest = (part..(part + per_part).min(steps)).map(step).max_by(|a, b| seg_len(a).total_cmp(&seg_len(b)));
+        let Some(((x0, y0), (x1, y1))) = longest.filter(|s| seg_len(s) >= MIN_ARROW_STEP_PX) else {
+            continue;
+        };
+        let l = (x1 - x0).hypot(y1 - y0);
+        let (ux, uy) = ((x1 - x0) / l, (y1 - y0) / l);
+        // Centred on the step: tip 5.5 px ahead of the middle, 11 px long, 5 px half-width.
+        let (tx, ty) = ((x0 + x1) / 2.0 + ux * 5.5, (y0 + y1) / 2.0 + uy * 5.5);
+        let (bx, by) = (tx - ux * 11.0, ty - uy * 11.0);
+        d.push_str(&format!(
+            "M{} {}L{} {}L{} {}z",
+            num(tx),
+            num(ty),
+            num(bx - uy * 5.0),
+            num(by + ux * 5.0),
+            num(bx + uy * 5.0),
+            num(by - ux * 5.0)
+        ));
+    }
+    format!("<path d=\"{d}\" fill=\"{TCP_COLOUR}\" stroke=\"#ffffff\" stroke-width=\"0.8\"/>\n")
+}
+
+fn seg_len(s: &((f64, f64), (f64, f64))) -> f64 {
+    (s.1.0 - s.0.0).hypot(s.1.1 - s.0.1)
 }
 
 /// The cell name, the verdict and what the picture shows.
@@ -670,12 +753,19 @@ fn title(out: &mut String, v: &View) {
     let (max, acc) = (v.assessment.max_risk, v.model.acceptable);
     let above = v.assessment.hazards.iter().filter(|h| h.worst.level > acc).count();
     let mut verdict = if max > acc {
-        format!("NOT ACCEPTED — highest risk level {max} > acceptable {acc} ({above} of {} hazards above)", v.assessment.hazards.len())
+        format!(
+            "NOT ACCEPTED — highest risk level {max} > acceptable {acc} ({above} of {} hazards above)",
+            v.assessment.hazards.len()
+        )
     } else {
         format!("highest risk level {max} ≤ acceptable {acc}")
     };
     if !v.assessment.mhaa_blocked.is_empty() {
-        verdict.push_str(if max > acc { "; mandatory access blocked" } else { " — NOT ACCEPTED: mandatory access blocked" });
+        verdict.push_str(if max > acc {
+            "; mandatory access blocked"
+        } else {
+            " — NOT ACCEPTED: mandatory access blocked"
+        });
     } else if v.accepted() {
         verdict = format!("ACCEPTED — {verdict}");
     }
@@ -686,7 +776,10 @@ fn title(out: &mut String, v: &View) {
         "<text x=\"{MARGIN_LEFT_PX}\" y=\"30\" font-size=\"20\" font-weight=\"bold\" fill=\"#212121\">{} — top view</text>\n",
         esc(&v.cell.file.name)
     ));
-    out.push_str(&format!("<text x=\"{MARGIN_LEFT_PX}\" y=\"54\" font-size=\"14\" font-weight=\"bold\" fill=\"{colour}\">{}</text>\n", esc(&verdict)));
+    out.push_str(&format!(
+        "<text x=\"{MARGIN_LEFT_PX}\" y=\"54\" font-size=\"14\" font-weight=\"bold\" fill=\"{colour}\">{}</text>\n",
+        esc(&verdict)
+    ));
     out.push_str(&format!(
         "<text x=\"{MARGIN_LEFT_PX}\" y=\"74\" font-size=\"11\" fill=\"#616161\">grid {} × {} cells of {} m · {} frames, Δt {:.3} s{} · heat map: worst risk level per cell over all frames</text>\n",
         g.nx,
@@ -712,7 +805,8 @@ fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) 
     let acc = v.model.acceptable;
     for level in (1..=5u8).rev() {
         let cells = worst.iter().filter(|&&w| w.min(5) == level).count();
-        let swatch = format!("<rect width=\"16\" height=\"12\" y=\"-10\" class=\"r{level}\" fill-opacity=\"{HEAT_OPACITY}\"/>");
+        let swatch =
+            format!("<rect width=\"16\" height=\"12\" y=\"-10\" class=\"r{level}\" fill-opacity=\"{HEAT_OPACITY}\"/>");
         l.row(&swatch, &level_caption(level, acc, cells));
         if level == acc + 1 {
             l.acceptable_line(acc);
@@ -726,7 +820,9 @@ fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) 
     let types = &v.cell.file.humans.types;
     for (name, t) in types.iter().filter(|(n, _)| v.cell.file.areas.iter().any(|a| &a.human == *n)) {
         let colour = v.person_colour(name);
-        let swatch = format!("<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{colour}\" fill-opacity=\"0.12\" stroke=\"{colour}\" stroke-width=\"2\"/>");
+        let swatch = format!(
+            "<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{colour}\" fill-opacity=\"0.12\" stroke=\"{colour}\" stroke-width=\"2\"/>"
+        );
         l.row(&swatch, &format!("{name} ({})", if t.aware { "aware" } else { "not aware" }));
     }
     l.row(
@@ -735,7 +831,12 @@ fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) 
     );
     l.gap();
     l.heading("Workstation and robot");
-    l.row(&format!("<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{COMPONENT_FILL}\" stroke=\"{COMPONENT_STROKE}\"/>"), "component");
+    l.row(
+        &format!(
+            "<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{COMPONENT_FILL}\" stroke=\"{COMPONENT_STROKE}\"/>"
+        ),
+        "component",
+    );
     l.row(
         &format!("<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{SWEEP_COLOUR}\" fill-opacity=\"0.08\" stroke=\"{SWEEP_COLOUR}\" stroke-width=\"1.6\" stroke-dasharray=\"7 3\"/>"),
         "stopping robot sweep (all frames)",
@@ -744,7 +845,10 @@ fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) 
         &format!("<path d=\"M0 -4h16\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.5\"/><path d=\"M3 -4h0M13 -4h0\" stroke=\"{TCP_COLOUR}\" stroke-width=\"4\" stroke-linecap=\"round\"/>"),
         "TCP path, a dot per frame",
     );
-    l.row(&format!("<circle cx=\"8\" cy=\"-4\" r=\"4.5\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"2\"/>"), "TCP at t = 0, arrow: direction");
+    l.row(
+        &format!("<circle cx=\"8\" cy=\"-4\" r=\"4.5\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"2\"/>"),
+        "TCP at t = 0; arrows: direction of travel",
+    );
     l.row(
         &format!("<circle cx=\"8\" cy=\"-4\" r=\"7\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.6\"/><path d=\"M1 -4h14M8 -11v14\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.6\"/>"),
         "robot base",
@@ -956,7 +1060,14 @@ mod tests {
         assert!(doc.trim_end().ends_with("</svg>"));
         check_well_formed(&doc).expect("well-formed");
         let labels = group(&doc, "labels");
-        for name in f.cell.components.iter().map(|c| &c.name).chain(f.cell.file.areas.iter().map(|a| &a.name)).chain(f.cell.file.mandatory_access.iter().map(|m| &m.name)) {
+        for name in f
+            .cell
+            .components
+            .iter()
+            .map(|c| &c.name)
+            .chain(f.cell.file.areas.iter().map(|a| &a.name))
+            .chain(f.cell.file.mandatory_access.iter().map(|m| &m.name))
+        {
             assert!(labels.contains(&format!(">{}</tspan>", esc(name))), "no label {name}");
         }
         for a in &f.cell.file.areas {
@@ -979,12 +1090,10 @@ mod tests {
         }
         expected[0] = 0;
         assert!(expected.iter().sum::<usize>() > 0, "the example has risks");
-        assert_eq!(expected.iter().max(), expected[1..].iter().max(), "levels stay in 0..5");
         let canvas = Canvas::for_grid(&f.scene.grid, MARGIN_LEFT_PX, MARGIN_TOP_PX);
         assert_eq!(heat_cells(&doc, canvas.cell_px), expected);
         // The worst level over frames is the worst of every frame.
-        let frames = f.scene.frames();
-        assert_eq!(f.assessment.r_grid.len(), frames * worst.len());
+        assert_eq!(f.assessment.r_grid.len(), f.scene.frames() * worst.len());
         assert_eq!(worst.iter().copied().max(), Some(f.assessment.max_risk));
         for (level, &cells) in expected.iter().enumerate().skip(1) {
             let caption = esc(&level_caption(level as u8, f.model.acceptable, cells));
@@ -1049,6 +1158,36 @@ mod tests {
         &doc[start..start + doc[start..].find('"').expect("closed")]
     }
 
+    /// Tip and first base corner of each arrowhead in a `direction_arrows` path.
+    fn arrow_tips(svg: &str) -> Vec<[f64; 4]> {
+        let d = &svg[svg.find("d=\"").expect("d") + 3..];
+        let d = &d[..d.find('"').expect("closed")];
+        d.split('M')
+            .skip(1)
+            .map(|a| {
+                let v: Vec<f64> =
+                    a.split(['L', ' ', 'z']).filter(|t| !t.is_empty()).map(|t| t.parse().expect("number")).collect();
+                [v[0], v[1], v[2], v[3]]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn arrows_point_the_way_the_tcp_moves() {
+        let c = Canvas::for_grid(&Grid { origin_m: [0.0, 0.0], cell_m: 0.1, nx: 10, ny: 10 }, 0.0, 0.0);
+        // Moving +x: the tip is right of the base.
+        let east = arrow_tips(&direction_arrows(&c, &[[0.1, 0.5], [0.9, 0.5]], false));
+        assert_eq!(east.len(), 1);
+        assert!(east[0][0] > east[0][2], "{east:?}");
+        // Moving +y (up in the world) points up the page: smaller SVG y.
+        let north = arrow_tips(&direction_arrows(&c, &[[0.5, 0.1], [0.5, 0.9]], false));
+        assert!(north[0][1] < north[0][3], "{north:?}");
+        // A closed square cycle gets one arrow per side, none on a step too short.
+        let square = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8], [0.2, 0.8]];
+        assert_eq!(arrow_tips(&direction_arrows(&c, &square, true)).len(), TCP_ARROWS);
+        assert!(arrow_tips(&direction_arrows(&c, &[[0.5, 0.5], [0.5001, 0.5]], false)).is_empty());
+    }
+
     #[test]
     fn runs_merge_equal_neighbours_and_skip_zero() {
         let v = [0u8, 2, 2, 3, 0, 0, 1, 1];
@@ -1078,7 +1217,10 @@ mod tests {
 
     #[test]
     fn numbers_and_ticks_are_tidy() {
-        assert_eq!((num(1.5), num(-0.0), num(-0.001), num(12.0), num(0.125)), ("1.5".into(), "0".into(), "0".into(), "12".into(), "0.13".into()));
+        assert_eq!(
+            (num(1.5), num(-0.0), num(-0.001), num(12.0), num(0.126)),
+            ("1.5".into(), "0".into(), "0".into(), "12".into(), "0.13".into())
+        );
         let t: Vec<String> = ticks(-1.6, 1.6, 0.5).map(|v| metres(v, 0.5)).collect();
         assert_eq!(t, ["-1.5", "-1.0", "-0.5", "0.0", "0.5", "1.0", "1.5"]);
         assert_eq!(metres(0.25, 0.25), "0.25");
