@@ -15,6 +15,7 @@ use crate::cell::{Component, ComponentShape};
 use crate::geometry::{FloorPoint, triangulate_polygon};
 
 /// One solid a body part can be pressed against.
+#[derive(Clone)]
 pub struct FixedSurface {
     pub name: String,
     pose: Isometry3<f64>,
@@ -22,7 +23,7 @@ pub struct FixedSurface {
 }
 
 /// The fixed surfaces of a cell, for ray casts.
-#[derive(Default)]
+#[derive(Default, Clone)]
 pub struct FixedSurfaces {
     pub surfaces: Vec<FixedSurface>,
 }

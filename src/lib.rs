@@ -20,6 +20,7 @@ pub mod grids;
 pub mod inspect;
 pub mod kinematics;
 pub mod limits;
+pub mod measures;
 pub mod mesh;
 pub mod risk;
 pub mod report;

@@ -2,7 +2,7 @@
 //! library. Exit codes: 0 all risks acceptable, 1 residual unacceptable risk or a
 //! failed check, 2 invalid input or usage, 3 runtime failure.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -14,6 +14,7 @@ use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance
 use riskrl::report::{Report, render_markdown, render_table};
 use riskrl::risk::{Conditions, RiskModel, assess};
 use riskrl::inspect::{inspect, render_tables};
+use riskrl::measures::{apply_measures, load_measures};
 use riskrl::scene::Scene;
 
 /// Risk assessment and prevention-measure advice for collaborative robot
@@ -43,6 +44,27 @@ enum Command {
     Assess {
         /// The workstation's cell file (YAML, schema version 1).
         cell: PathBuf,
+        /// Report format: `table` for people, `json` for programs, `md` for a design checklist.
+        #[arg(long, value_enum, default_value_t = Format::Table)]
+        format: Format,
+        /// Prevention measures to apply (a measures file): the report then shows the
+        /// risks with them, against the risks without.
+        #[arg(long, value_name = "FILE")]
+        measures: Option<PathBuf>,
+        /// Also write a top view of the cell with the risk heat map to this SVG file.
+        #[arg(long, value_name = "FILE")]
+        svg: Option<PathBuf>,
+    },
+    /// Verify proposed prevention measures: re-assess the cell with them and check that
+    /// every risk is acceptable, mandatory access stays reachable, every light curtain
+    /// is far enough from the stopping robot, no fence is hit and every speed limit is
+    /// at or above the minimum. Exits 0 when all checks pass, 1 when one fails.
+    Verify {
+        /// The workstation's cell file (YAML, schema version 1).
+        cell: PathBuf,
+        /// The measures file to verify.
+        #[arg(long, value_name = "FILE")]
+        measures: PathBuf,
         /// Report format: `table` for people, `json` for programs, `md` for a design checklist.
         #[arg(long, value_enum, default_value_t = Format::Table)]
         format: Format,
@@ -100,30 +122,47 @@ fn run(cli: Cli) -> Result<i32, Error> {
             }
             Ok(EXIT_OK)
         }
-        Command::Assess { cell, format, svg } => {
-            let cell = Cell::load(&cell)?;
-            let scene = Scene::build(&cell)?;
-            let model = RiskModel::new(&cell, &scene)?;
-            let conditions = Conditions::baseline(&cell, &scene);
-            let assessment = assess(&scene, &model, &conditions);
-            let report = Report::new(&cell, &scene, &model, &conditions, &assessment, Vec::new());
-            // Everything is rendered before anything is written: no partial output.
-            let text = match format {
-                Format::Table => render_table(&report),
-                Format::Json => to_json(&report)? + "\n",
-                Format::Md => render_markdown(&report, &cell, &model),
-            };
-            if let Some(path) = svg {
-                let picture = riskrl::svg::top_view(&cell, &scene, &model, &assessment);
-                std::fs::write(&path, picture).map_err(|e| Error::Runtime(format!("cannot write {}: {e}", path.display())))?;
-            }
-            print!("{text}");
-            Ok(if report.summary.accepted { EXIT_OK } else { EXIT_UNACCEPTABLE })
-        }
+        Command::Assess { cell, measures, format, svg } => assess_command(&cell, measures.as_deref(), format, svg.as_deref()),
+        Command::Verify { cell, measures, format, svg } => assess_command(&cell, Some(&measures), format, svg.as_deref()),
         Command::Limits { cell, moving_mass, payload, contact_area, stop_time, resolution, edition, json } => {
             limits(cell, moving_mass, payload, contact_area, stop_time, resolution, &edition, json)
         }
     }
+}
+
+/// `assess` and `verify`: the cell's risks, with the measures if given.
+fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Option<&Path>) -> Result<i32, Error> {
+    let cell = Cell::load(cell)?;
+    let scene = Scene::build(&cell)?;
+    let measures = match measures {
+        Some(m) => Some(load_measures(m, &cell)?),
+        None => None,
+    };
+    let model = RiskModel::new(&cell, &scene)?;
+    let baseline = Conditions::baseline(&cell, &scene);
+    let before = assess(&scene, &model, &baseline);
+    let (report, after) = match &measures {
+        Some(list) => {
+            let applied = apply_measures(&cell, &scene, &model, list);
+            (Report::with_measures(&cell, &scene, &model, list, &applied, &before), Some((applied, list)))
+        }
+        None => (Report::new(&cell, &scene, &model, &baseline, &before, Vec::new()), None),
+    };
+    // Everything is rendered before anything is written: no partial output.
+    let text = match format {
+        Format::Table => render_table(&report),
+        Format::Json => to_json(&report)? + "\n",
+        Format::Md => render_markdown(&report, &cell, &model),
+    };
+    if let Some(path) = svg {
+        let picture = match &after {
+            Some((applied, list)) => riskrl::svg::top_view_with_measures(&cell, &scene, &model, &applied.assessment, list),
+            None => riskrl::svg::top_view(&cell, &scene, &model, &before),
+        };
+        std::fs::write(path, picture).map_err(|e| Error::Runtime(format!("cannot write {}: {e}", path.display())))?;
+    }
+    print!("{text}");
+    Ok(if report.summary.accepted { EXIT_OK } else { EXIT_UNACCEPTABLE })
 }
 
 /// `riskrl limits`: one of the two calculators, chosen by the flags.

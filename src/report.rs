@@ -8,6 +8,7 @@ use crate::body::BodyRegion;
 use crate::cell::Cell;
 use crate::grids::BitGrid;
 use crate::limits::ContactType;
+use crate::measures::{Applied, Measure, MeasureEntry};
 use crate::risk::{Assessment, Check, Conditions, RiskModel, cycle_time_s};
 use crate::scene::Scene;
 
@@ -64,13 +65,32 @@ pub struct HazardEntry {
 pub struct Report {
     pub cell: String,
     pub summary: Summary,
+    /// The summary without measures, when measures were assessed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub before: Option<Summary>,
     pub hazards: Vec<HazardEntry>,
-    pub measures: Vec<serde_json::Value>,
+    pub measures: Vec<MeasureEntry>,
     pub checks: Vec<Check>,
 }
 
 impl Report {
+    /// The report of the cell without measures.
     pub fn new(cell: &Cell, scene: &Scene, model: &RiskModel, cond: &Conditions, a: &Assessment, extra_checks: Vec<Check>) -> Report {
+        Report::with_volume(cell, scene, model, cond, a, extra_checks, 0.0)
+    }
+
+    /// The report of the cell with measures applied, and the summary without them.
+    pub fn with_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure], applied: &Applied, before: &Assessment) -> Report {
+        let baseline = Conditions::baseline(cell, scene);
+        let before = Report::new(cell, scene, model, &baseline, before, Vec::new()).summary;
+        let checks = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio);
+        let mut r = Report::with_volume(cell, scene, model, &applied.conditions, &applied.assessment, checks, applied.tcp_volume_time());
+        r.before = Some(before);
+        r.measures = applied.entries(measures);
+        r
+    }
+
+    fn with_volume(cell: &Cell, scene: &Scene, model: &RiskModel, cond: &Conditions, a: &Assessment, extra_checks: Vec<Check>, tcp_volume_time: f64) -> Report {
         let times = &scene.times_s;
         let hazards: Vec<HazardEntry> = a
             .hazards
@@ -127,8 +147,9 @@ impl Report {
                 haa_fraction,
                 cycle_time: ct,
                 cycle_time_increase: if ct0 > 0.0 { ct / ct0 - 1.0 } else { 0.0 },
-                tcp_volume_time: 0.0,
+                tcp_volume_time,
             },
+            before: None,
             hazards,
             measures: Vec::new(),
             checks,
@@ -206,14 +227,36 @@ pub fn render_table(r: &Report) -> String {
             out.push_str(&format!("  {}. {}\n", i + 1, h.contact_reason));
         }
     }
-    let s = &r.summary;
+    if !r.measures.is_empty() {
+        out.push_str(&render_measures(r));
+    }
     let mut t = Table::new();
-    t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Summary", ""]);
-    t.add_row(vec!["highest risk level".to_string(), format!("{} (acceptable up to {})", s.max_risk, s.acceptable_level)]);
-    t.add_row(vec!["hazards".to_string(), format!("{} ({} unacceptable)", s.hazards, s.unacceptable)]);
-    t.add_row(vec!["accessible floor".to_string(), format!("{:.1} % of the free floor", s.haa_fraction * 100.0)]);
-    t.add_row(vec!["cycle time".to_string(), format!("{:.3} s ({:+.1} %)", s.cycle_time, s.cycle_time_increase * 100.0)]);
-    t.add_row(vec!["verdict".to_string(), if s.accepted { "ACCEPTED".to_string() } else { "NOT ACCEPTED".to_string() }]);
+    let rows = |s: &Summary| {
+        vec![
+            format!("{} (acceptable up to {})", s.max_risk, s.acceptable_level),
+            format!("{} ({} unacceptable)", s.hazards, s.unacceptable),
+            format!("{:.1} % of the free floor", s.haa_fraction * 100.0),
+            format!("{:.3} s ({:+.1} %)", s.cycle_time, s.cycle_time_increase * 100.0),
+            format!("{:.3} m³·s", s.tcp_volume_time),
+            if s.accepted { "ACCEPTED".to_string() } else { "NOT ACCEPTED".to_string() },
+        ]
+    };
+    let names = ["highest risk level", "hazards", "accessible floor", "cycle time", "TCP zone volume × time", "verdict"];
+    let after = rows(&r.summary);
+    match &r.before {
+        Some(b) => {
+            t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Summary", "without measures", "with measures"]);
+            for ((n, b), a) in names.iter().zip(rows(b)).zip(after) {
+                t.add_row(vec![n.to_string(), b, a]);
+            }
+        }
+        None => {
+            t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Summary", ""]);
+            for (n, a) in names.iter().zip(after) {
+                t.add_row(vec![n.to_string(), a]);
+            }
+        }
+    }
     out.push_str(&format!("{t}\n"));
     let mut t = Table::new();
     t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Check", "result", "detail"]);
@@ -291,4 +334,51 @@ pub fn render_markdown(r: &Report, cell: &Cell, model: &RiskModel) -> String {
         s.cycle_time_increase * 100.0
     ));
     md
+}
+
+/// The measures table: each measure and how it fares.
+fn render_measures(r: &Report) -> String {
+    let mut t = Table::new();
+    t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["#", "measure", "where", "result"]);
+    let pts = |p: &[[f64; 2]]| p.iter().map(|q| format!("({:.2}, {:.2})", q[0], q[1])).collect::<Vec<_>>().join(" → ");
+    for (i, m) in r.measures.iter().enumerate() {
+        let (kind, place, result) = match &m.measure {
+            Measure::PhysicalBarrier(b) => (
+                "fence",
+                pts(&b.points),
+                match &m.hit_by_robot {
+                    Some(h) => format!("HIT by the robot at frame {}", h.frame),
+                    None => "clear of the robot".to_string(),
+                },
+            ),
+            Measure::DetectionBarrier(b) => (
+                "light curtain",
+                format!("{} during {:.2}–{:.2} s", pts(&b.points), b.active_s[0], b.active_s[1]),
+                match m.ineffective_frames.iter().min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m))) {
+                    None => "effective throughout its window".to_string(),
+                    Some(f) => format!("NOT effective at {} frames (worst t = {:.2} s: {:.3} m, needs {:.3} m)", m.ineffective_frames.len(), f.t, f.actual_m, f.required_m),
+                },
+            ),
+            Measure::TcpZone(z) => (
+                "TCP speed zone",
+                format!(
+                    "x {:.2}…{:.2}, y {:.2}…{:.2}, z {:.2}…{:.2} m{}",
+                    z.min_m[0], z.max_m[0], z.min_m[1], z.max_m[1], z.min_m[2], z.max_m[2],
+                    z.active_s.map(|w| format!(" during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
+                ),
+                match &m.zone {
+                    Some(zs) if zs.frames.is_empty() => "never holds the TCP".to_string(),
+                    Some(zs) => format!(
+                        "speed ratio {:.3}: TCP limit {:.3} m/s{}",
+                        zs.speed_ratio,
+                        zs.tcp_limit_mps,
+                        if zs.feasible { "" } else { " — NO ratio makes the contacts acceptable" }
+                    ),
+                    None => String::new(),
+                },
+            ),
+        };
+        t.add_row(vec![(i + 1).to_string(), kind.to_string(), place, result]);
+    }
+    format!("{t}\n")
 }

@@ -346,6 +346,8 @@ pub struct Assessment {
     /// Number of (area, region, frame, point) entries with R > 0.
     pub r_entries: u64,
     pub max_risk: u8,
+    /// Highest level of any contact per frame.
+    pub frame_max_level: Vec<u8>,
     /// MHAA cells not accessible: (mandatory index, frame) pairs.
     pub mhaa_blocked: Vec<(usize, usize)>,
     pub speed_ratio: Vec<f64>,
@@ -523,10 +525,14 @@ pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment
     let cells = grid.len();
     let mut r_grid = vec![0u8; n_frames * cells];
     let mut per_slot: Vec<Vec<Option<Contact>>> = vec![vec![None; n_frames]; slots];
+    let mut frame_max_level = vec![0u8; n_frames];
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0, 0);
     for (t, fr) in results.into_iter().enumerate() {
         r_grid[t * cells..(t + 1) * cells].copy_from_slice(&fr.r_grid);
         for (s, w) in fr.worst.into_iter().enumerate() {
+            if let Some(c) = &w {
+                frame_max_level[t] = frame_max_level[t].max(c.level);
+            }
             per_slot[s][t] = w;
         }
         po_sum += fr.po_sum;
@@ -553,7 +559,7 @@ pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment
         key(b).partial_cmp(&key(a)).unwrap_or(std::cmp::Ordering::Equal)
     });
     let max_risk = hazards.iter().map(|h| h.worst.level).max().unwrap_or(0);
-    Assessment { haa, hazards, r_grid, po_sum, r_sum, r_entries, max_risk, mhaa_blocked, speed_ratio: cond.speed_ratio.clone() }
+    Assessment { haa, hazards, r_grid, po_sum, r_sum, r_entries, max_risk, frame_max_level, mhaa_blocked, speed_ratio: cond.speed_ratio.clone() }
 }
 
 /// Frame indices of a run from `first` to `last`, wrapping round.

@@ -309,10 +309,17 @@ impl Scene {
 
     /// Marks the floor cells under the robot at the given link poses.
     pub fn mark_footprint(&self, poses: &[Isometry3<f64>], out: &mut BitGrid) {
+        self.mark_footprint_below(poses, f64::INFINITY, out);
+    }
+
+    /// Marks the floor cells under the parts of the robot at or below `height_m`.
+    pub fn mark_footprint_below(&self, poses: &[Isometry3<f64>], height_m: f64, out: &mut BitGrid) {
         let cloud = &self.footprint.points;
         for (l, p) in cloud.link.iter().zip(&cloud.local) {
             let w = poses[*l as usize] * p;
-            if let Some((ix, iy)) = self.grid.cell_of([w.x, w.y]) {
+            if w.z <= height_m
+                && let Some((ix, iy)) = self.grid.cell_of([w.x, w.y])
+            {
                 out.set(ix, iy);
             }
         }

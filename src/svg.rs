@@ -2,15 +2,16 @@
 //! the cycle as a heat map, components, human areas, mandatory access areas, the
 //! stopping robot's sweep and the TCP path, with a legend and a scale bar.
 //!
-//! The SVG is written by hand (no dependency): a [`Canvas`] holds the world→pixel
+//! The SVG is written by hand (no dependency): a `Canvas` holds the world→pixel
 //! transform of one panel and each layer is a small function drawing onto it, so a
 //! second panel (before/after) or a measures layer only adds a canvas or a function.
-//! Labels go through [`Labels`], which places each one at the first candidate spot
+//! Labels go through `Labels`, which places each one at the first candidate spot
 //! that does not overlap an earlier one.
 
 use crate::cell::{Cell, ComponentShape, Grid};
 use crate::geometry::{FloorPoint, FloorRect, bounding_rect};
 use crate::grids::BitGrid;
+use crate::measures::Measure;
 use crate::report::robot_sweep;
 use crate::risk::{Assessment, RiskModel};
 use crate::scene::Scene;
@@ -53,11 +54,21 @@ const MHAA_COLOUR: &str = "#212121";
 const SWEEP_COLOUR: &str = "#283593";
 const TCP_COLOUR: &str = "#000000";
 const ACCEPTED_COLOUR: &str = "#2e7d32";
+const FENCE_COLOUR: &str = "#37474f";
+const CURTAIN_COLOUR: &str = "#d81b60";
+const ZONE_COLOUR: &str = "#00897b";
+const MEASURE_LABEL_COLOUR: &str = "#263238";
 const REJECTED_COLOUR: &str = "#c62828";
 
 /// The top view as a standalone SVG document.
 pub fn top_view(cell: &Cell, scene: &Scene, model: &RiskModel, assessment: &Assessment) -> String {
-    let view = View { cell, scene, model, assessment };
+    top_view_with_measures(cell, scene, model, assessment, &[])
+}
+
+/// The top view with prevention measures drawn on it: fences as thick dark lines,
+/// light curtains as dashed lines, TCP speed zones as rectangles.
+pub fn top_view_with_measures(cell: &Cell, scene: &Scene, model: &RiskModel, assessment: &Assessment, measures: &[Measure]) -> String {
+    let view = View { cell, scene, model, assessment, measures };
     let canvas = Canvas::for_grid(&scene.grid, MARGIN_LEFT_PX, MARGIN_TOP_PX);
     let worst = worst_per_cell(scene.grid.len(), &assessment.r_grid);
     let mut body = String::new();
@@ -76,6 +87,7 @@ struct View<'a> {
     scene: &'a Scene,
     model: &'a RiskModel,
     assessment: &'a Assessment,
+    measures: &'a [Measure],
 }
 
 impl View<'_> {
@@ -348,6 +360,7 @@ fn panel(out: &mut String, c: &Canvas, v: &View, worst: &[u8]) {
     heat_map(out, c, worst);
     sweep_outline(out, c, &sweep);
     mandatory_access(out, c, v, &mut labels);
+    measures(out, c, v, &mut labels);
     tcp_path(out, c, v, &mut labels);
     axes(out, c);
     out.push_str("<g id=\"labels\">\n");
@@ -798,6 +811,46 @@ fn level_caption(level: u8, acceptable: u8, cells: usize) -> String {
     format!("level {level} — {verdict} · {cells} cell{}", if cells == 1 { "" } else { "s" })
 }
 
+/// Prevention measures, numbered as in the report.
+fn measures(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
+    if v.measures.is_empty() {
+        return;
+    }
+    out.push_str("<g id=\"measures\">\n");
+    for (i, m) in v.measures.iter().enumerate() {
+        let (text, anchor) = match m {
+            Measure::PhysicalBarrier(b) => {
+                out.push_str(&format!(
+                    "<polyline points=\"{}\" fill=\"none\" stroke=\"{FENCE_COLOUR}\" stroke-width=\"{}\" stroke-linecap=\"square\"/>\n",
+                    c.points(&b.points),
+                    num(c.len(v.cell.file.measures.physical_barrier.thickness_m).max(3.0))
+                ));
+                (format!("{} fence", i + 1), b.points[0])
+            }
+            Measure::DetectionBarrier(b) => {
+                out.push_str(&format!(
+                    "<polyline points=\"{}\" fill=\"none\" stroke=\"{CURTAIN_COLOUR}\" stroke-width=\"3\" stroke-dasharray=\"8 4\"/>\n",
+                    c.points(&b.points)
+                ));
+                (format!("{} light curtain {:.2}–{:.2} s", i + 1, b.active_s[0], b.active_s[1]), b.points[0])
+            }
+            Measure::TcpZone(z) => {
+                let r = c.rect(&FloorRect { min: [z.min_m[0], z.min_m[1]], max: [z.max_m[0], z.max_m[1]] });
+                out.push_str(&format!(
+                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{ZONE_COLOUR}\" fill-opacity=\"0.10\" stroke=\"{ZONE_COLOUR}\" stroke-width=\"2\"/>\n",
+                    num(r.x0), num(r.y0), num(r.w()), num(r.h())
+                ));
+                (format!("{} TCP zone", i + 1), [z.min_m[0], z.max_m[1]])
+            }
+        };
+        let (x, y) = (c.x(anchor[0]), c.y(anchor[1]));
+        let line = [Line::new(text, 10.0, true, MEASURE_LABEL_COLOUR)];
+        let w = line[0].width() / 2.0 + 6.0;
+        labels.add(&line, &[(x + w, y - 10.0), (x - w, y - 10.0), (x + w, y + 12.0), (x - w, y + 12.0)], false);
+    }
+    out.push_str("</g>\n");
+}
+
 /// The legend at (x, y) down to the returned bottom edge, px.
 fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) -> f64 {
     let mut l = LegendWriter { out, x, y };
@@ -853,6 +906,16 @@ fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) 
         &format!("<circle cx=\"8\" cy=\"-4\" r=\"7\" fill=\"#ffffff\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.6\"/><path d=\"M1 -4h14M8 -11v14\" stroke=\"{TCP_COLOUR}\" stroke-width=\"1.6\"/>"),
         "robot base",
     );
+    if !v.measures.is_empty() {
+        l.gap();
+        l.heading("Prevention measures");
+        l.row(&format!("<path d=\"M0 -4h16\" stroke=\"{FENCE_COLOUR}\" stroke-width=\"4\"/>"), "fence (physical barrier)");
+        l.row(&format!("<path d=\"M0 -4h16\" stroke=\"{CURTAIN_COLOUR}\" stroke-width=\"3\" stroke-dasharray=\"8 4\"/>"), "light curtain (detection barrier)");
+        l.row(
+            &format!("<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{ZONE_COLOUR}\" fill-opacity=\"0.10\" stroke=\"{ZONE_COLOUR}\" stroke-width=\"2\"/>"),
+            "TCP speed-monitoring zone",
+        );
+    }
     l.gap();
     l.scale_bar(c);
     l.y

@@ -1,0 +1,507 @@
+//! Prevention measures (DESIGN §5): the measures file, and what each measure changes
+//! in the conditions of the risk assessment.
+//!
+//! - A physical barrier (fence) blocks walking along its floor polyline (supercover,
+//!   widened to its thickness) and is a fixed surface people can be clamped against.
+//!   It must not stand where the robot passes below the fence's top.
+//! - A detection barrier (light curtain) blocks access and reach at the frames of its
+//!   window where it is far enough from the stopping robot: at least the ISO 13855
+//!   minimum distance for T = response + switching + the robot's stop time then.
+//! - A TCP speed-monitoring zone slows the robot, with one speed limit, at the frames
+//!   where it is active and holds the TCP: the largest ratio for which every contact
+//!   at those frames is acceptable.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::cell::{Cell, parse_yaml_strict};
+use crate::error::InputError;
+use crate::geometry::{FloorPoint, bounding_rect, point_segment_distance};
+use crate::grids::{BitGrid, rasterize_segment_supercover};
+use crate::limits::iso13855_min_distance;
+use crate::risk::{Assessment, Conditions, RiskModel, assess};
+use crate::scene::{Scene, SweepScratch};
+
+/// A fence along a floor polyline.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicalBarrier {
+    pub points: Vec<FloorPoint>,
+}
+
+/// A light curtain along a floor polyline, monitoring during `active` (s).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectionBarrier {
+    pub points: Vec<FloorPoint>,
+    #[serde(rename = "active")]
+    pub active_s: [f64; 2],
+}
+
+/// An axis-aligned TCP speed-monitoring zone (m), active during `active` (s) or the
+/// whole cycle.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TcpZone {
+    #[serde(rename = "min")]
+    pub min_m: [f64; 3],
+    #[serde(rename = "max")]
+    pub max_m: [f64; 3],
+    #[serde(default, rename = "active", skip_serializing_if = "Option::is_none")]
+    pub active_s: Option<[f64; 2]>,
+}
+
+impl TcpZone {
+    pub fn contains(&self, p: &nalgebra::Point3<f64>) -> bool {
+        (0..3).all(|k| p[k] >= self.min_m[k] && p[k] <= self.max_m[k])
+    }
+    pub fn volume_m3(&self) -> f64 {
+        (0..3).map(|k| self.max_m[k] - self.min_m[k]).product()
+    }
+}
+
+/// One prevention measure, as written in a measures file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Measure {
+    PhysicalBarrier(PhysicalBarrier),
+    DetectionBarrier(DetectionBarrier),
+    TcpZone(TcpZone),
+}
+
+/// A measures file (written by `propose`, read by `assess --measures` and `verify`).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuresFile {
+    pub riskrl: u32,
+    pub measures: Vec<Measure>,
+}
+
+/// Highest z a TCP zone may reach: DESIGN §6 maps zone corners onto [0, 2.5 m].
+pub const ZONE_MAX_HEIGHT_M: f64 = 2.5;
+
+/// Reads and validates a measures file against its cell.
+pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, "", format!("cannot read the measures file: {e}")))?;
+    let file: MeasuresFile = parse_yaml_strict(&text, path)?;
+    if file.riskrl != crate::cell::SCHEMA_VERSION {
+        return Err(InputError::new(path, "riskrl", format!("schema version {} is not supported; this riskrl reads version 1", file.riskrl)));
+    }
+    for (i, m) in file.measures.iter().enumerate() {
+        validate_measure(m, cell).map_err(|(key, msg)| InputError::new(path, format!("measures[{i}].{key}"), msg))?;
+    }
+    Ok(file.measures)
+}
+
+/// Checks one measure against the cell's grid, cycle and device limits; the error is
+/// (key inside the measure, message).
+pub fn validate_measure(m: &Measure, cell: &Cell) -> Result<(), (String, String)> {
+    let grid = cell.grid.rect();
+    let (t0, t1) = (cell.waypoints.times_s[0], cell.waypoints.times_s[cell.waypoints.times_s.len() - 1]);
+    let devices = &cell.file.measures;
+    let polyline = |kind: &str, points: &[FloorPoint], max_points: usize| -> Result<(), (String, String)> {
+        if points.len() < 2 || points.len() > max_points {
+            return Err((format!("{kind}.points"), format!("a {kind} has 2 to {max_points} points (`measures.{kind}.max_points` of the cell), got {}", points.len())));
+        }
+        if let Some(k) = (1..points.len()).find(|&k| points[k] == points[k - 1]) {
+            return Err((format!("{kind}.points[{k}]"), "repeats the point before it".into()));
+        }
+        if !grid.contains_rect(&bounding_rect(points)) {
+            return Err((format!("{kind}.points"), "the polyline leaves the grid".into()));
+        }
+        Ok(())
+    };
+    let window = |kind: &str, w: [f64; 2]| -> Result<(), (String, String)> {
+        if w[0] >= w[1] {
+            return Err((format!("{kind}.active"), format!("the window [{}, {}] s is empty", w[0], w[1])));
+        }
+        if w[1] < t0 || w[0] > t1 {
+            return Err((format!("{kind}.active"), format!("the window [{}, {}] s lies outside the cycle [{t0}, {t1}] s", w[0], w[1])));
+        }
+        Ok(())
+    };
+    match m {
+        Measure::PhysicalBarrier(b) => polyline("physical_barrier", &b.points, devices.physical_barrier.max_points),
+        Measure::DetectionBarrier(b) => {
+            polyline("detection_barrier", &b.points, devices.detection_barrier.max_points)?;
+            window("detection_barrier", b.active_s)
+        }
+        Measure::TcpZone(z) => {
+            for k in 0..3 {
+                if z.min_m[k] >= z.max_m[k] {
+                    return Err(("tcp_zone".into(), format!("min must be below max in every axis (axis {k}: {} ≥ {})", z.min_m[k], z.max_m[k])));
+                }
+            }
+            let floor = crate::geometry::FloorRect { min: [z.min_m[0], z.min_m[1]], max: [z.max_m[0], z.max_m[1]] };
+            if !grid.contains_rect(&floor) || z.min_m[2] < 0.0 || z.max_m[2] > ZONE_MAX_HEIGHT_M {
+                return Err(("tcp_zone".into(), format!("the zone leaves the cell (grid in x and y, 0 to {ZONE_MAX_HEIGHT_M} m in z)")));
+            }
+            match z.active_s {
+                Some(w) => window("tcp_zone", w),
+                None => Ok(()),
+            }
+        }
+    }
+}
+
+/// One frame of a detection barrier's window.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CurtainFrame {
+    pub frame: usize,
+    pub t: f64,
+    /// ISO 13855 minimum distance S for this frame's stop time, m.
+    pub required_m: f64,
+    /// Distance from the curtain to the stopping robot's footprint, m.
+    pub actual_m: f64,
+    pub effective: bool,
+}
+
+/// How a detection barrier performs.
+#[derive(Debug, Clone, Serialize)]
+pub struct CurtainStatus {
+    pub measure: usize,
+    pub frames: Vec<CurtainFrame>,
+}
+
+impl CurtainStatus {
+    pub fn effective_in_window(&self) -> bool {
+        self.frames.iter().all(|f| f.effective)
+    }
+}
+
+/// How a TCP zone's speed limit came out.
+#[derive(Debug, Clone, Serialize)]
+pub struct ZoneStatus {
+    pub measure: usize,
+    /// The zone's speed ratio SR_z.
+    pub speed_ratio: f64,
+    /// Every contact at the zone's frames is acceptable at that ratio.
+    pub feasible: bool,
+    /// The limit to configure: SR_z × the fastest programmed TCP speed in the zone, m/s.
+    pub tcp_limit_mps: f64,
+    /// Frames where the zone is active and holds the TCP.
+    pub frames: Vec<usize>,
+    /// Volume × active time, m³·s.
+    pub volume_time_m3s: f64,
+}
+
+/// A fence that the robot would hit.
+#[derive(Debug, Clone, Serialize)]
+pub struct BarrierHit {
+    pub measure: usize,
+    /// First frame where the robot passes through the fence.
+    pub frame: usize,
+}
+
+/// The conditions the measures create, and how each measure fares.
+pub struct Applied {
+    pub conditions: Conditions,
+    pub barrier_hits: Vec<BarrierHit>,
+    pub curtains: Vec<CurtainStatus>,
+    pub zones: Vec<ZoneStatus>,
+    pub assessment: Assessment,
+}
+
+/// Tolerance of the speed-ratio search; the ratio found is on the acceptable side.
+const SPEED_RATIO_TOLERANCE: f64 = 1e-3;
+
+/// Applies `measures` to the cell and assesses the result. TCP zone limits are found
+/// by bisection (risk is monotone in speed), each zone in turn until none changes.
+pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure]) -> Applied {
+    let grid = &scene.grid;
+    let n = scene.frames();
+    let mut fixed = Conditions::baseline(cell, scene);
+    let devices = &cell.file.measures;
+    let mut walls = scene.wc.clone();
+    let mut barrier_hits = Vec::new();
+    for (i, m) in measures.iter().enumerate() {
+        if let Measure::PhysicalBarrier(b) = m {
+            let cells = barrier_cells(grid, &b.points, devices.physical_barrier.thickness_m);
+            walls.union_with(&cells);
+            fixed.surfaces.add_wall(&format!("fence {}", i + 1), &b.points, devices.physical_barrier.height_m, devices.physical_barrier.thickness_m);
+            if let Some(frame) = (0..n).find(|&t| robot_below(scene, t, devices.physical_barrier.height_m).intersects(&cells)) {
+                barrier_hits.push(BarrierHit { measure: i, frame });
+            }
+        }
+    }
+    let zones: Vec<(usize, &TcpZone)> = measures.iter().enumerate().filter_map(|(i, m)| if let Measure::TcpZone(z) = m { Some((i, z)) } else { None }).collect();
+    let holds: Vec<Vec<usize>> = zones
+        .iter()
+        .map(|(_, z)| (0..n).filter(|&t| in_window(z.active_s, scene.times_s[t]) && z.contains(&scene.tcp_pos[t])).collect())
+        .collect();
+    let mut ratios = vec![1.0; zones.len()];
+    let min_ratio = devices.tcp_zone.min_speed_ratio;
+    let evaluate = |ratios: &[f64]| -> (Conditions, Vec<CurtainStatus>) {
+        let mut sr = vec![1.0; n];
+        for (z, frames) in holds.iter().enumerate() {
+            for &t in frames {
+                sr[t] = f64::min(sr[t], ratios[z]);
+            }
+        }
+        conditions_at(cell, scene, measures, &fixed, &walls, sr)
+    };
+    let mut feasible = vec![true; zones.len()];
+    for _pass in 0..zones.len().max(1) * 2 {
+        let mut changed = false;
+        for z in 0..zones.len() {
+            if holds[z].is_empty() {
+                continue;
+            }
+            let ok = |r: f64, ratios: &mut Vec<f64>| {
+                ratios[z] = r;
+                let (cond, _) = evaluate(ratios);
+                frames_acceptable(scene, model, &cond, &holds[z])
+            };
+            let mut trial = ratios.clone();
+            let before = ratios[z];
+            let found = if ok(1.0, &mut trial) {
+                feasible[z] = true;
+                1.0
+            } else if !ok(min_ratio, &mut trial) {
+                feasible[z] = false;
+                min_ratio
+            } else {
+                feasible[z] = true;
+                let (mut lo, mut hi) = (min_ratio, 1.0);
+                while hi - lo > SPEED_RATIO_TOLERANCE {
+                    let mid = (lo + hi) / 2.0;
+                    if ok(mid, &mut trial) { lo = mid } else { hi = mid }
+                }
+                lo
+            };
+            ratios[z] = found;
+            changed |= (found - before).abs() > SPEED_RATIO_TOLERANCE / 2.0;
+        }
+        if !changed {
+            break;
+        }
+    }
+    let (conditions, curtains) = evaluate(&ratios);
+    let assessment = assess(scene, model, &conditions);
+    let zone_status = zones
+        .iter()
+        .enumerate()
+        .map(|(k, (i, zone))| {
+            let peak = holds[k].iter().map(|&t| scene.tcp_vel[t].norm()).fold(0.0, f64::max);
+            let active_s = match zone.active_s {
+                Some([a, b]) => b - a,
+                None => scene.path.duration_s(),
+            };
+            ZoneStatus {
+                measure: *i,
+                speed_ratio: ratios[k],
+                feasible: feasible[k],
+                tcp_limit_mps: ratios[k] * peak,
+                frames: holds[k].clone(),
+                volume_time_m3s: zone.volume_m3() * active_s,
+            }
+        })
+        .collect();
+    Applied { conditions, barrier_hits, curtains, zones: zone_status, assessment }
+}
+
+fn in_window(w: Option<[f64; 2]>, t: f64) -> bool {
+    w.is_none_or(|[a, b]| t >= a - 1e-9 && t <= b + 1e-9)
+}
+
+/// Are all contacts at `frames` at or below the acceptable level?
+fn frames_acceptable(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize]) -> bool {
+    let a = assess(scene, model, cond);
+    frames.iter().all(|&t| a.frame_max_level[t] <= model.acceptable)
+}
+
+/// The conditions for speed ratios `sr`: stop times and stopping footprints at that
+/// speed, detection barriers judged frame by frame.
+fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Conditions, walls: &BitGrid, sr: Vec<f64>) -> (Conditions, Vec<CurtainStatus>) {
+    let grid = &scene.grid;
+    let n = scene.frames();
+    let db = &cell.file.measures.detection_barrier;
+    let mut stop_time_s = scene.stop_time_s.clone();
+    let mut sro = scene.sro.clone();
+    let mut scratch = SweepScratch::new(scene);
+    for t in 0..n {
+        if sr[t] < 1.0 {
+            let mut g = BitGrid::for_grid(grid);
+            stop_time_s[t] = scene.stopping_footprint(t, sr[t], &mut scratch, &mut g).0;
+            sro[t] = g;
+        }
+    }
+    let mut blocked = vec![walls.clone(); n];
+    let mut reach_obstacles = vec![BitGrid::for_grid(grid); n];
+    let mut curtains = Vec::new();
+    for (i, m) in measures.iter().enumerate() {
+        let Measure::DetectionBarrier(b) = m else { continue };
+        let mut cells = BitGrid::for_grid(grid);
+        for w in b.points.windows(2) {
+            rasterize_segment_supercover(grid, w[0], w[1], &mut cells);
+        }
+        let mut frames = Vec::new();
+        for t in 0..n {
+            if !in_window(Some(b.active_s), scene.times_s[t]) {
+                continue;
+            }
+            let stop = db.response_time_s + db.switching_time_s + stop_time_s[t];
+            // The cell file's resolution and edition were validated; a refusal here
+            // (edition 2024) leaves the curtain ineffective, which the check reports.
+            let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855).map(|d| d.min_distance_m).unwrap_or(f64::INFINITY);
+            let actual_m = distance_to_cells(grid, &b.points, &sro[t]);
+            let effective = actual_m >= required_m;
+            if effective {
+                blocked[t].union_with(&cells);
+                reach_obstacles[t].union_with(&cells);
+            }
+            frames.push(CurtainFrame { frame: t, t: scene.times_s[t], required_m, actual_m, effective });
+        }
+        curtains.push(CurtainStatus { measure: i, frames });
+    }
+    let conditions = Conditions { blocked, speed_ratio: sr, stop_time_s, surfaces: fixed.surfaces.clone(), reach_obstacles };
+    (conditions, curtains)
+}
+
+/// Cells of a fence: the supercover of its polyline (no diagonal leak) and every cell
+/// whose centre lies within half the fence's thickness of it.
+pub fn barrier_cells(grid: &crate::cell::Grid, points: &[FloorPoint], thickness_m: f64) -> BitGrid {
+    let mut cells = BitGrid::for_grid(grid);
+    for w in points.windows(2) {
+        rasterize_segment_supercover(grid, w[0], w[1], &mut cells);
+    }
+    let r = bounding_rect(points);
+    let half = thickness_m / 2.0;
+    for iy in 0..grid.ny {
+        for ix in 0..grid.nx {
+            let c = grid.center(ix, iy);
+            if c[0] < r.min[0] - half || c[0] > r.max[0] + half || c[1] < r.min[1] - half || c[1] > r.max[1] + half {
+                continue;
+            }
+            if points.windows(2).any(|w| point_segment_distance(c, w[0], w[1]) <= half) {
+                cells.set(ix, iy);
+            }
+        }
+    }
+    cells
+}
+
+/// The robot's floor footprint at frame `t`, counting only its parts at or below
+/// `height_m`: a fence is hit only where the robot passes lower than its top.
+fn robot_below(scene: &Scene, t: usize, height_m: f64) -> BitGrid {
+    let mut g = BitGrid::for_grid(&scene.grid);
+    scene.mark_footprint_below(scene.poses_at(t), height_m, &mut g);
+    g
+}
+
+/// Distance from a floor polyline to the nearest of `cells` (their centres, less half
+/// a cell diagonal so that any part of the cell counts), m; infinite without cells.
+pub fn distance_to_cells(grid: &crate::cell::Grid, points: &[FloorPoint], cells: &BitGrid) -> f64 {
+    let half_diagonal = grid.cell_m * std::f64::consts::SQRT_2 / 2.0;
+    cells
+        .iter_set()
+        .map(|(ix, iy)| {
+            let c = grid.center(ix, iy);
+            points.windows(2).map(|w| point_segment_distance(c, w[0], w[1])).fold(f64::INFINITY, f64::min)
+        })
+        .fold(f64::INFINITY, f64::min)
+        - half_diagonal
+}
+
+/// A measure in the report, with how it fares.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeasureEntry {
+    #[serde(flatten)]
+    pub measure: Measure,
+    /// Frame and time where the robot would hit this fence.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hit_by_robot: Option<BarrierHit>,
+    /// For a detection barrier: effective at every frame of its window?
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effective: Option<bool>,
+    /// For a detection barrier: the frames where it is not, with S required and actual.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub ineffective_frames: Vec<CurtainFrame>,
+    /// For a TCP zone: its speed limit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zone: Option<ZoneStatus>,
+}
+
+impl Applied {
+    /// The report entries of `measures`, in their order.
+    pub fn entries(&self, measures: &[Measure]) -> Vec<MeasureEntry> {
+        measures
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let curtain = self.curtains.iter().find(|c| c.measure == i);
+                MeasureEntry {
+                    measure: m.clone(),
+                    hit_by_robot: self.barrier_hits.iter().find(|h| h.measure == i).cloned(),
+                    effective: curtain.map(CurtainStatus::effective_in_window),
+                    ineffective_frames: curtain.map(|c| c.frames.iter().filter(|f| !f.effective).copied().collect()).unwrap_or_default(),
+                    zone: self.zones.iter().find(|z| z.measure == i).cloned(),
+                }
+            })
+            .collect()
+    }
+
+    /// The checks of DESIGN §9 that belong to the measures.
+    pub fn checks(&self, min_speed_ratio: f64) -> Vec<crate::risk::Check> {
+        use crate::risk::Check;
+        let bad_curtains: Vec<String> = self
+            .curtains
+            .iter()
+            .filter(|c| !c.effective_in_window())
+            .map(|c| {
+                let worst = c.frames.iter().filter(|f| !f.effective).min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)));
+                match worst {
+                    Some(f) => format!("measure {} at t = {:.2} s: {:.3} m from the stopping robot, ISO 13855 needs {:.3} m", c.measure + 1, f.t, f.actual_m, f.required_m),
+                    None => format!("measure {}", c.measure + 1),
+                }
+            })
+            .collect();
+        let bad_zones: Vec<String> = self
+            .zones
+            .iter()
+            .filter(|z| !z.feasible || z.speed_ratio < min_speed_ratio)
+            .map(|z| format!("measure {}: no speed ratio down to {min_speed_ratio} makes every contact in the zone acceptable", z.measure + 1))
+            .collect();
+        let curtains = self.curtains.len();
+        let zones = self.zones.iter().filter(|z| !z.frames.is_empty()).count();
+        vec![
+            Check {
+                id: "detection_barriers_effective",
+                passed: bad_curtains.is_empty(),
+                detail: if curtains == 0 {
+                    "no detection barriers".into()
+                } else if bad_curtains.is_empty() {
+                    format!("all {curtains} detection barriers far enough from the stopping robot throughout their windows")
+                } else {
+                    bad_curtains.join("; ")
+                },
+            },
+            Check {
+                id: "barriers_clear_of_robot",
+                passed: self.barrier_hits.is_empty(),
+                detail: if self.barrier_hits.is_empty() {
+                    "no fence stands where the robot passes below its top".into()
+                } else {
+                    self.barrier_hits.iter().map(|h| format!("measure {} is hit by the robot at frame {}", h.measure + 1, h.frame)).collect::<Vec<_>>().join("; ")
+                },
+            },
+            Check {
+                id: "speed_ratios_at_least_min",
+                passed: bad_zones.is_empty(),
+                detail: if self.zones.is_empty() {
+                    "no TCP speed zones".into()
+                } else if bad_zones.is_empty() {
+                    format!("{} zones, {zones} of them holding the TCP; every speed ratio at or above {min_speed_ratio}", self.zones.len())
+                } else {
+                    bad_zones.join("; ")
+                },
+            },
+        ]
+    }
+
+    /// Σ over zones of volume × active time, m³·s.
+    pub fn tcp_volume_time(&self) -> f64 {
+        self.zones.iter().map(|z| z.volume_time_m3s).sum()
+    }
+}
