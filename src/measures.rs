@@ -61,13 +61,38 @@ impl TcpZone {
     }
 }
 
-/// One prevention measure, as written in a measures file.
+/// One prevention measure, as written in a measures file: a map with one key.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", try_from = "MeasureRepr")]
 pub enum Measure {
     PhysicalBarrier(PhysicalBarrier),
     DetectionBarrier(DetectionBarrier),
     TcpZone(TcpZone),
+}
+
+/// A measure as read: YAML's one-key map, checked to have exactly one key. (Read
+/// through a YAML value tree, serde's enum form would want a YAML tag instead.)
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeasureRepr {
+    #[serde(default)]
+    physical_barrier: Option<PhysicalBarrier>,
+    #[serde(default)]
+    detection_barrier: Option<DetectionBarrier>,
+    #[serde(default)]
+    tcp_zone: Option<TcpZone>,
+}
+
+impl TryFrom<MeasureRepr> for Measure {
+    type Error = String;
+    fn try_from(r: MeasureRepr) -> Result<Measure, String> {
+        match (r.physical_barrier, r.detection_barrier, r.tcp_zone) {
+            (Some(b), None, None) => Ok(Measure::PhysicalBarrier(b)),
+            (None, Some(b), None) => Ok(Measure::DetectionBarrier(b)),
+            (None, None, Some(z)) => Ok(Measure::TcpZone(z)),
+            _ => Err("a measure is exactly one of `physical_barrier`, `detection_barrier` or `tcp_zone`".into()),
+        }
+    }
 }
 
 /// A measures file (written by `propose`, read by `assess --measures` and `verify`).
@@ -90,6 +115,11 @@ pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputErro
     }
     for (i, m) in file.measures.iter().enumerate() {
         validate_measure(m, cell).map_err(|(key, msg)| InputError::new(path, format!("measures[{i}].{key}"), msg))?;
+    }
+    let zones = file.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
+    let max_zones = cell.file.measures.tcp_zone.max_zones;
+    if zones > max_zones {
+        return Err(InputError::new(path, "measures", format!("{zones} TCP zones, but the safety controller takes {max_zones} (`measures.tcp_zone.max_zones` of the cell)")));
     }
     Ok(file.measures)
 }
