@@ -14,6 +14,7 @@ pub mod access;
 pub mod body;
 pub mod cell;
 pub mod contact;
+pub mod env;
 pub mod error;
 pub mod geometry;
 pub mod grids;

@@ -225,6 +225,7 @@ pub struct BarrierHit {
 }
 
 /// The conditions the measures create, and how each measure fares.
+#[derive(Clone)]
 pub struct Applied {
     pub conditions: Conditions,
     pub barrier_hits: Vec<BarrierHit>,
@@ -385,7 +386,7 @@ fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Condi
         }
         curtains.push(CurtainStatus { measure: i, frames });
     }
-    let conditions = Conditions { blocked, speed_ratio: sr, stop_time_s, surfaces: fixed.surfaces.clone(), reach_obstacles };
+    let conditions = Conditions { blocked, speed_ratio: sr, stop_time_s, sro, surfaces: fixed.surfaces.clone(), reach_obstacles };
     (conditions, curtains)
 }
 

@@ -214,6 +214,7 @@ impl RiskModel {
 
 /// What prevention measures change, per frame. [`Conditions::baseline`] is the cell
 /// without measures.
+#[derive(Clone)]
 pub struct Conditions {
     /// Cells people cannot stand in, per frame (components, barriers, effective DBs).
     pub blocked: Vec<BitGrid>,
@@ -221,6 +222,8 @@ pub struct Conditions {
     pub speed_ratio: Vec<f64>,
     /// Stop time T_s per frame at that speed, s.
     pub stop_time_s: Vec<f64>,
+    /// Stopping robot occupancy per frame at that speed (SRO).
+    pub sro: Vec<BitGrid>,
     /// Surfaces a body part can be clamped against.
     pub surfaces: FixedSurfaces,
     /// Cells reach cannot pass, per frame: effective detection barriers (reaching
@@ -235,6 +238,7 @@ impl Conditions {
             blocked: vec![scene.wc.clone(); n],
             speed_ratio: vec![1.0; n],
             stop_time_s: scene.stop_time_s.clone(),
+            sro: scene.sro.clone(),
             surfaces: FixedSurfaces::from_components(&cell.components),
             reach_obstacles: vec![BitGrid::for_grid(&cell.grid); n],
         }
@@ -332,6 +336,7 @@ pub struct Hazard {
 }
 
 /// The outcome of one assessment.
+#[derive(Clone)]
 pub struct Assessment {
     /// HAA per frame.
     pub haa: Vec<BitGrid>,

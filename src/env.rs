@@ -1,0 +1,537 @@
+//! The decision process (DESIGN §6): an episode builds prevention measures one action
+//! at a time, at a policy resolution (N_T frames, N_H × N_W cells) independent of the
+//! cell's own. Completing a measure applies it — or rejects it, as §5 says — through
+//! the same assessment code path as `assess` and `verify`, and the reward prices what
+//! changed against the cell's own baseline.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::cell::{Cell, Grid};
+use crate::error::InputError;
+use crate::grids::{BitGrid, rasterize_segment_supercover};
+use crate::measures::{Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures, barrier_cells, validate_measure};
+use crate::risk::RiskModel;
+use crate::robot::Robot;
+use crate::scene::Scene;
+
+/// Action types, in the order of the one-hot encoding and the type logits.
+pub const ACTION_TYPES: [&str; 5] = ["PB", "DB", "TCP", "P+", "END"];
+/// Grid channels of the observation, in order.
+pub const CHANNELS: [&str; 8] = ["WC", "RO", "SRO", "PBO", "DBO", "HAA", "MHAA", "R/5"];
+/// Width of an executed-action token: one-hot type and three parameters.
+pub const ACTION_TOKEN: usize = 8;
+
+/// The kind of an action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionType {
+    /// Start a physical barrier at p.xy.
+    Fence = 0,
+    /// Start a detection barrier active during the window p.xy.
+    Curtain = 1,
+    /// Start a TCP zone with its first corner at p.xyz.
+    Zone = 2,
+    /// Next point of the open barrier; second corner, then window, of the open zone.
+    Point = 3,
+    /// Finish the episode.
+    End = 4,
+}
+
+impl ActionType {
+    pub const ALL: [ActionType; 5] = [ActionType::Fence, ActionType::Curtain, ActionType::Zone, ActionType::Point, ActionType::End];
+}
+
+/// One action: a type and three parameters in [-1, 1] (clipped here, at the boundary).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Action {
+    pub kind: ActionType,
+    pub p: [f32; 3],
+}
+
+/// Sizes of the policy's view of the cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvConfig {
+    /// N_T frames.
+    pub frames: usize,
+    /// N_H cells along y.
+    pub rows: usize,
+    /// N_W cells along x.
+    pub cols: usize,
+    /// Surface points of the robot at the policy resolution.
+    pub surface_points: usize,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig { frames: 16, rows: 32, cols: 32, surface_points: 600 }
+    }
+}
+
+/// Why completed measures were rejected, for diagnosing training.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Rejections {
+    /// Outside the grid, repeated points, empty window or zone, too few points.
+    pub invalid_geometry: u64,
+    /// A fence the robot would hit.
+    pub barrier_hit: u64,
+    /// A light curtain too close to the stopping robot at some frame of its window.
+    pub curtain_ineffective: u64,
+    /// A measure that cuts off mandatory access.
+    pub mhaa_blocked: u64,
+}
+
+impl Rejections {
+    pub fn add(&mut self, o: &Rejections) {
+        self.invalid_geometry += o.invalid_geometry;
+        self.barrier_hit += o.barrier_hit;
+        self.curtain_ineffective += o.curtain_ineffective;
+        self.mhaa_blocked += o.mhaa_blocked;
+    }
+}
+
+/// What one step returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub reward: f64,
+    /// Success or END: the episode is over.
+    pub terminated: bool,
+    /// `max_actions` reached without success.
+    pub truncated: bool,
+    pub success: bool,
+    /// A measure was completed and rejected at this step.
+    pub rejected: bool,
+}
+
+/// The figures the reward compares, for a set of applied measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figures {
+    pub po_sum: f64,
+    pub r_sum: u64,
+    pub haa_cells: u64,
+    /// 1 / SR_t per frame.
+    pub inverse_speed: Vec<f64>,
+    /// Σ zone volume × active time, m³·s.
+    pub volume_time: f64,
+    pub success: bool,
+}
+
+impl Figures {
+    fn of(applied: &Applied, cell: &Cell) -> Figures {
+        let a = &applied.assessment;
+        let checks_pass = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio).iter().all(|c| c.passed);
+        Figures {
+            po_sum: a.po_sum,
+            r_sum: a.r_sum,
+            haa_cells: a.haa.iter().map(|h| h.count() as u64).sum(),
+            inverse_speed: a.speed_ratio.iter().map(|s| 1.0 / s).collect(),
+            volume_time: applied.tcp_volume_time(),
+            success: checks_pass && a.max_risk <= cell.file.risk.acceptable && a.mhaa_blocked.is_empty(),
+        }
+    }
+}
+
+/// The cell at the policy resolution, shared by all environments of a vector.
+pub struct EnvSpec {
+    pub cell: Cell,
+    pub scene: Scene,
+    pub model: RiskModel,
+    pub config: EnvConfig,
+    /// Figures of the cell without measures: the reward's normalisations.
+    pub baseline: Figures,
+    /// Number of (area, region, frame, point) entries with R > 0 without measures.
+    pub baseline_r_entries: u64,
+    baseline_applied: Applied,
+    mhaa: BitGrid,
+    /// Grid area × 2.5 m × cycle: the normalisation of the zones' volume × time.
+    volume_time_scale: f64,
+}
+
+impl EnvSpec {
+    /// Maps a cell onto the policy resolution: square cells covering the cell's grid,
+    /// `config.frames` frames, `config.surface_points` points.
+    pub fn new(cell: &Cell, config: EnvConfig) -> Result<EnvSpec, InputError> {
+        let g = &cell.grid;
+        let extent = [g.nx as f64 * g.cell_m, g.ny as f64 * g.cell_m];
+        let cell_m = (extent[0] / config.cols as f64).max(extent[1] / config.rows as f64);
+        let grid = Grid { origin_m: g.origin_m, cell_m, nx: config.cols, ny: config.rows };
+        let mut policy = cell.clone();
+        policy.grid = grid;
+        policy.file.trajectory.frames = config.frames;
+        policy.file.robot.surface_points = config.surface_points;
+        let robot = Robot::load(&policy)?;
+        let scene = Scene::from_robot(&policy, robot)?;
+        let model = RiskModel::new(&policy, &scene)?;
+        let baseline_applied = apply_measures(&policy, &scene, &model, &[]);
+        let baseline = Figures::of(&baseline_applied, &policy);
+        let mut mhaa = BitGrid::for_grid(&grid);
+        for (_, cells) in &model.mandatory {
+            mhaa.union_with(cells);
+        }
+        let area = extent[0] * extent[1];
+        let volume_time_scale = area * ZONE_MAX_HEIGHT_M * scene.path.duration_s();
+        Ok(EnvSpec {
+            baseline_r_entries: baseline_applied.assessment.r_entries,
+            cell: policy,
+            scene,
+            model,
+            config,
+            baseline,
+            baseline_applied,
+            mhaa,
+            volume_time_scale,
+        })
+    }
+
+    fn max_actions(&self) -> usize {
+        self.cell.file.measures.max_actions
+    }
+
+    /// Floor point of parameters in [-1, 1]² over the grid's extent.
+    fn floor_point(&self, p: [f32; 3]) -> [f64; 2] {
+        let g = &self.cell.grid;
+        let u = |v: f32| ((v.clamp(-1.0, 1.0) as f64) + 1.0) / 2.0;
+        [g.origin_m[0] + u(p[0]) * g.nx as f64 * g.cell_m, g.origin_m[1] + u(p[1]) * g.ny as f64 * g.cell_m]
+    }
+
+    fn space_point(&self, p: [f32; 3]) -> [f64; 3] {
+        let [x, y] = self.floor_point(p);
+        [x, y, ((p[2].clamp(-1.0, 1.0) as f64) + 1.0) / 2.0 * ZONE_MAX_HEIGHT_M]
+    }
+
+    /// A time window from p.xy mapped onto the cycle, sorted.
+    fn window(&self, p: [f32; 3]) -> [f64; 2] {
+        let t0 = self.scene.path.start_s();
+        let span = self.scene.path.duration_s();
+        let t = |v: f32| t0 + ((v.clamp(-1.0, 1.0) as f64) + 1.0) / 2.0 * span;
+        let (a, b) = (t(p[0]), t(p[1]));
+        [a.min(b), a.max(b)]
+    }
+
+    /// Observation sizes: grids `[N_T, C, N_H, N_W]`, tcp `[N_T, 3 + 6·N_TCP]`,
+    /// actions `[N_max, 8]`, mask `[5]`.
+    pub fn observation_sizes(&self) -> [usize; 4] {
+        let (t, h, w) = (self.config.frames, self.config.rows, self.config.cols);
+        [t * CHANNELS.len() * h * w, t * self.tcp_width(), self.max_actions() * ACTION_TOKEN, ACTION_TYPES.len()]
+    }
+
+    pub fn tcp_width(&self) -> usize {
+        3 + 6 * self.cell.file.measures.tcp_zone.max_zones
+    }
+}
+
+/// A measure under construction.
+#[derive(Debug, Clone, PartialEq)]
+enum Open {
+    Fence(Vec<[f64; 2]>),
+    Curtain { window: [f64; 2], points: Vec<[f64; 2]> },
+    Zone { first: [f64; 3], second: Option<[f64; 3]>, window: Option<[f64; 2]> },
+}
+
+/// One environment: the measures built so far in this episode.
+pub struct Env {
+    spec: Arc<EnvSpec>,
+    /// Accepted measures.
+    measures: Vec<Measure>,
+    open: Option<Open>,
+    /// Executed action tokens, one per step.
+    tokens: Vec<[f32; ACTION_TOKEN]>,
+    applied: Applied,
+    figures: Figures,
+    /// Cells of the accepted fences (PBO).
+    fence_cells: BitGrid,
+    /// Window and cells of each accepted light curtain (DBO at the frames of its window).
+    curtain_cells: Vec<([f64; 2], BitGrid)>,
+    pub rejections: Rejections,
+}
+
+impl Env {
+    pub fn new(spec: Arc<EnvSpec>) -> Env {
+        let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &[]);
+        let figures = spec.baseline.clone();
+        let tokens = Vec::with_capacity(spec.max_actions());
+        let fence_cells = BitGrid::for_grid(&spec.cell.grid);
+        Env { spec, measures: Vec::new(), open: None, tokens, applied, figures, fence_cells, curtain_cells: Vec::new(), rejections: Rejections::default() }
+    }
+
+    /// Back to the cell without measures (keeps the rejection counters).
+    pub fn reset(&mut self) {
+        self.measures.clear();
+        self.open = None;
+        self.tokens.clear();
+        self.applied = self.spec.baseline_applied.clone();
+        self.fence_cells.clear();
+        self.curtain_cells.clear();
+        self.figures = self.spec.baseline.clone();
+    }
+
+    pub fn measures(&self) -> &[Measure] {
+        &self.measures
+    }
+    pub fn applied(&self) -> &Applied {
+        &self.applied
+    }
+    pub fn figures(&self) -> &Figures {
+        &self.figures
+    }
+
+    fn open_is_complete(&self) -> bool {
+        match &self.open {
+            None => true,
+            Some(Open::Fence(p)) => p.len() >= 2,
+            Some(Open::Curtain { points, .. }) => points.len() >= 2,
+            Some(Open::Zone { second, .. }) => second.is_some(),
+        }
+    }
+
+    fn open_is_full(&self) -> bool {
+        let m = &self.spec.cell.file.measures;
+        match &self.open {
+            None => true,
+            Some(Open::Fence(p)) => p.len() >= m.physical_barrier.max_points,
+            Some(Open::Curtain { points, .. }) => points.len() >= m.detection_barrier.max_points,
+            Some(Open::Zone { window, .. }) => window.is_some(),
+        }
+    }
+
+    /// Valid action types: P+ while a measure is open and not full; a new measure only
+    /// when the open one is complete (a zone also only below `max_zones`); END once
+    /// nothing is incomplete.
+    pub fn mask(&self) -> [bool; 5] {
+        let complete = self.open_is_complete();
+        let zones = self.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count() + matches!(self.open, Some(Open::Zone { .. })) as usize;
+        let zones_left = zones < self.spec.cell.file.measures.tcp_zone.max_zones;
+        [complete, complete, complete && zones_left, self.open.is_some() && !self.open_is_full(), complete]
+    }
+
+    /// Applies one action. Invalid types (masked out) are refused by the mask; a
+    /// caller that sends one anyway gets it treated as END.
+    pub fn step(&mut self, action: Action) -> Step {
+        let spec = self.spec.clone();
+        let mask = self.mask();
+        let kind = if mask[action.kind as usize] { action.kind } else { ActionType::End };
+        let mut token = [0f32; ACTION_TOKEN];
+        token[kind as usize] = 1.0;
+        for k in 0..3 {
+            token[5 + k] = action.p[k].clamp(-1.0, 1.0);
+        }
+        if self.tokens.len() < spec.max_actions() {
+            self.tokens.push(token);
+        }
+        let mut outcome = Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false };
+        match kind {
+            ActionType::Point => {
+                match &mut self.open {
+                    Some(Open::Fence(points)) | Some(Open::Curtain { points, .. }) => points.push(spec.floor_point(action.p)),
+                    Some(Open::Zone { second, window, .. }) => match second {
+                        None => *second = Some(spec.space_point(action.p)),
+                        Some(_) => *window = Some(spec.window(action.p)),
+                    },
+                    None => {}
+                }
+            }
+            ActionType::End | ActionType::Fence | ActionType::Curtain | ActionType::Zone => {
+                if let Some(open) = self.open.take() {
+                    self.complete(open, &mut outcome);
+                }
+                self.open = match kind {
+                    ActionType::Fence => Some(Open::Fence(vec![spec.floor_point(action.p)])),
+                    ActionType::Curtain => Some(Open::Curtain { window: spec.window(action.p), points: Vec::new() }),
+                    ActionType::Zone => Some(Open::Zone { first: spec.space_point(action.p), second: None, window: None }),
+                    _ => None,
+                };
+                if kind == ActionType::End {
+                    outcome.terminated = true;
+                }
+            }
+        }
+        if outcome.success {
+            outcome.terminated = true;
+        }
+        if !outcome.terminated && self.tokens.len() >= spec.max_actions() {
+            outcome.truncated = true;
+        }
+        outcome
+    }
+
+    /// Applies or rejects a completed measure and prices the change.
+    fn complete(&mut self, open: Open, outcome: &mut Step) {
+        let spec = self.spec.clone();
+        let measure = match open {
+            Open::Fence(points) => Measure::PhysicalBarrier(PhysicalBarrier { points }),
+            Open::Curtain { window, points } => Measure::DetectionBarrier(DetectionBarrier { points, active_s: window }),
+            Open::Zone { first, second, window } => {
+                let second = second.unwrap_or(first);
+                let lo = [first[0].min(second[0]), first[1].min(second[1]), first[2].min(second[2])];
+                let hi = [first[0].max(second[0]), first[1].max(second[1]), first[2].max(second[2])];
+                Measure::TcpZone(TcpZone { min_m: lo, max_m: hi, active_s: window })
+            }
+        };
+        let reject = |env: &mut Env, outcome: &mut Step, count: fn(&mut Rejections) -> &mut u64| {
+            *count(&mut env.rejections) += 1;
+            outcome.rejected = true;
+            outcome.reward -= spec.cell.file.reward.invalid_penalty;
+        };
+        if validate_measure(&measure, &spec.cell).is_err() {
+            return reject(self, outcome, |r| &mut r.invalid_geometry);
+        }
+        let mut trial = self.measures.clone();
+        trial.push(measure);
+        let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &trial);
+        let new = trial.len() - 1;
+        if applied.barrier_hits.iter().any(|h| h.measure == new) {
+            return reject(self, outcome, |r| &mut r.barrier_hit);
+        }
+        if applied.curtains.iter().any(|c| c.measure == new && !c.effective_in_window()) {
+            return reject(self, outcome, |r| &mut r.curtain_ineffective);
+        }
+        if applied.assessment.mhaa_blocked.len() > self.applied.assessment.mhaa_blocked.len() {
+            return reject(self, outcome, |r| &mut r.mhaa_blocked);
+        }
+        let figures = Figures::of(&applied, &spec.cell);
+        outcome.reward += reward(&spec, &self.figures, &figures);
+        if figures.success {
+            outcome.reward += spec.cell.file.reward.success_bonus;
+            outcome.success = true;
+        }
+        let grid = &spec.cell.grid;
+        match &trial[new] {
+            Measure::PhysicalBarrier(b) => self.fence_cells.union_with(&barrier_cells(grid, &b.points, spec.cell.file.measures.physical_barrier.thickness_m)),
+            Measure::DetectionBarrier(b) => {
+                let mut bits = BitGrid::for_grid(grid);
+                for w in b.points.windows(2) {
+                    rasterize_segment_supercover(grid, w[0], w[1], &mut bits);
+                }
+                self.curtain_cells.push((b.active_s, bits));
+            }
+            Measure::TcpZone(_) => {}
+        }
+        self.measures = trial;
+        self.applied = applied;
+        self.figures = figures;
+    }
+
+    /// Writes the observation into `grids`, `tcp`, `actions` and `mask` (sizes of
+    /// [`EnvSpec::observation_sizes`]), allocating nothing.
+    pub fn observe(&self, grids: &mut [f32], tcp: &mut [f32], actions: &mut [f32], mask: &mut [f32]) {
+        let spec = &*self.spec;
+        let (nt, nh, nw) = (spec.config.frames, spec.config.rows, spec.config.cols);
+        let cells = nh * nw;
+        let c = CHANNELS.len();
+        grids.fill(0.0);
+        let cond = &self.applied.conditions;
+        let a = &self.applied.assessment;
+        for t in 0..nt {
+            let frame = &mut grids[t * c * cells..(t + 1) * c * cells];
+            let mut put = |channel: usize, bits: &BitGrid| {
+                for (x, y) in bits.iter_set() {
+                    frame[channel * cells + y * nw + x] = 1.0;
+                }
+            };
+            put(0, &spec.scene.wc);
+            put(1, &spec.scene.ro[t]);
+            put(2, &cond.sro[t]);
+            put(5, &a.haa[t]);
+            put(6, &spec.mhaa);
+            put(3, &self.fence_cells);
+            let time = spec.scene.times_s[t];
+            for (window, bits) in &self.curtain_cells {
+                if time >= window[0] - 1e-9 && time <= window[1] + 1e-9 {
+                    put(4, bits);
+                }
+            }
+            let r = &a.r_grid[t * cells..(t + 1) * cells];
+            for (o, l) in frame[7 * cells..8 * cells].iter_mut().zip(r) {
+                *o = *l as f32 / 5.0;
+            }
+        }
+        let width = spec.tcp_width();
+        tcp.fill(0.0);
+        let g = &spec.cell.grid;
+        let norm = |v: f64, lo: f64, span: f64| (2.0 * (v - lo) / span - 1.0) as f32;
+        let (sx, sy) = (g.nx as f64 * g.cell_m, g.ny as f64 * g.cell_m);
+        for t in 0..nt {
+            let row = &mut tcp[t * width..(t + 1) * width];
+            let p = spec.scene.tcp_pos[t];
+            row[0] = norm(p.x, g.origin_m[0], sx);
+            row[1] = norm(p.y, g.origin_m[1], sy);
+            row[2] = norm(p.z, 0.0, ZONE_MAX_HEIGHT_M);
+            let mut k = 0;
+            for m in &self.measures {
+                if let Measure::TcpZone(z) = m {
+                    let active = z.active_s.is_none_or(|[a0, a1]| spec.scene.times_s[t] >= a0 && spec.scene.times_s[t] <= a1);
+                    if active && 3 + 6 * k + 6 <= width {
+                        let o = &mut row[3 + 6 * k..3 + 6 * k + 6];
+                        o[0] = norm(z.min_m[0], g.origin_m[0], sx);
+                        o[1] = norm(z.min_m[1], g.origin_m[1], sy);
+                        o[2] = (z.min_m[2] / ZONE_MAX_HEIGHT_M) as f32;
+                        o[3] = norm(z.max_m[0], g.origin_m[0], sx);
+                        o[4] = norm(z.max_m[1], g.origin_m[1], sy);
+                        o[5] = (z.max_m[2] / ZONE_MAX_HEIGHT_M) as f32;
+                    }
+                    k += 1;
+                }
+            }
+        }
+        actions.fill(0.0);
+        for (i, tok) in self.tokens.iter().enumerate() {
+            actions[i * ACTION_TOKEN..(i + 1) * ACTION_TOKEN].copy_from_slice(tok);
+        }
+        for (o, m) in mask.iter_mut().zip(self.mask()) {
+            *o = m as u8 as f32;
+        }
+    }
+}
+
+/// The reward of a change from `old` to `new` figures (DESIGN §6): each term relative
+/// to the cell's own baseline, so that none vanishes with the grid's extent; a term
+/// whose baseline is 0 is 0.
+pub fn reward(spec: &EnvSpec, old: &Figures, new: &Figures) -> f64 {
+    let k = &spec.cell.file.reward;
+    let base = &spec.baseline;
+    let rel = |d: f64, b: f64| if b > 0.0 { d / b } else { 0.0 };
+    let d_po = rel(new.po_sum - old.po_sum, base.po_sum);
+    let d_r = rel(new.r_sum as f64 - old.r_sum as f64, 5.0 * spec.baseline_r_entries as f64);
+    let d_haa = rel(new.haa_cells as f64 - old.haa_cells as f64, base.haa_cells as f64);
+    let nt = new.inverse_speed.len().max(1) as f64;
+    let d_ct = new.inverse_speed.iter().zip(&old.inverse_speed).map(|(a, b)| a - b).sum::<f64>() / nt;
+    let d_v = rel(new.volume_time - old.volume_time, spec.volume_time_scale);
+    -k.alpha_po * d_po - d_r + k.beta * (k.alpha_haa * d_haa - k.alpha_ct * d_ct - k.alpha_v * d_v)
+}
+
+/// E environments stepped in parallel (rayon), deterministic: each environment's
+/// outcome depends only on its own actions.
+pub struct VecEnv {
+    pub envs: Vec<Env>,
+}
+
+impl VecEnv {
+    pub fn new(spec: Arc<EnvSpec>, count: usize) -> VecEnv {
+        VecEnv { envs: (0..count).map(|_| Env::new(spec.clone())).collect() }
+    }
+
+    /// Steps every environment with its action; finished episodes are reset.
+    pub fn step(&mut self, actions: &[Action], out: &mut [Step]) {
+        self.envs.par_iter_mut().zip(actions.par_iter()).zip(out.par_iter_mut()).for_each(|((env, a), o)| {
+            *o = env.step(*a);
+            if o.terminated || o.truncated {
+                env.reset();
+            }
+        });
+    }
+
+    pub fn rejections(&self) -> Rejections {
+        let mut r = Rejections::default();
+        for e in &self.envs {
+            r.add(&e.rejections);
+        }
+        r
+    }
+}
+
+/// A from-scratch assessment of the environment's measures, for checking its state.
+pub fn fresh_figures(env: &Env) -> Figures {
+    let spec = &env.spec;
+    let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &env.measures);
+    Figures::of(&applied, &spec.cell)
+}

@@ -1,0 +1,134 @@
+//! The decision process: masks, transitions, rewards and the vectorised form.
+
+mod common;
+
+use std::sync::Arc;
+
+use riskrl::cell::Cell;
+use riskrl::env::{ACTION_TOKEN, Action, ActionType, Env, EnvConfig, EnvSpec, Step, VecEnv, fresh_figures, reward};
+use riskrl::measures::{Measure, validate_measure};
+use riskrl::rng::SplitMix64;
+
+fn spec(name: &str, config: EnvConfig) -> Arc<EnvSpec> {
+    let cell = Cell::load(&common::examples().join(name).join("cell.yaml")).unwrap();
+    Arc::new(EnvSpec::new(&cell, config).unwrap_or_else(|e| panic!("{e}")))
+}
+
+fn small() -> EnvConfig {
+    EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 200 }
+}
+
+fn random_action(env: &Env, rng: &mut SplitMix64) -> Action {
+    let mask = env.mask();
+    let valid: Vec<usize> = (0..5).filter(|&k| mask[k]).collect();
+    assert!(!valid.is_empty(), "some action is always valid");
+    let k = valid[(rng.next_u64() % valid.len() as u64) as usize];
+    let p = [0; 3].map(|_: i32| (rng.next_f64() * 2.0 - 1.0) as f32);
+    Action { kind: ActionType::ALL[k], p }
+}
+
+#[test]
+fn random_episodes_keep_state_equal_to_a_fresh_assessment() {
+    let spec = spec("workspace-sharing", small());
+    let mut env = Env::new(spec.clone());
+    let mut rng = SplitMix64::new(7);
+    let mut completions = 0;
+    for _ in 0..120 {
+        let before = env.figures().clone();
+        let a = random_action(&env, &mut rng);
+        let count = env.measures().len();
+        let step = env.step(a);
+        if env.measures().len() > count || step.rejected {
+            completions += 1;
+        }
+        // The state after every step equals a from-scratch assessment of the accepted measures.
+        assert_eq!(env.figures(), &fresh_figures(&env));
+        // The reward is the sum of its documented terms (plus bonus and penalty).
+        let mut expected = reward(&spec, &before, env.figures());
+        if step.rejected {
+            assert_eq!(env.figures(), &before, "a rejected measure changes nothing");
+            expected = -spec.cell.file.reward.invalid_penalty;
+        }
+        if step.success {
+            expected += spec.cell.file.reward.success_bonus;
+        }
+        assert!((step.reward - expected).abs() < 1e-12, "{} vs {expected}", step.reward);
+        // Every accepted measure is a valid construction.
+        for m in env.measures() {
+            assert!(validate_measure(m, &spec.cell).is_ok(), "{m:?}");
+        }
+        let zones = env.measures().iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
+        assert!(zones <= spec.cell.file.measures.tcp_zone.max_zones);
+        if step.terminated || step.truncated {
+            env.reset();
+            assert!(env.measures().is_empty());
+        }
+    }
+    assert!(completions > 5, "the random walk completed {completions} measures");
+}
+
+#[test]
+fn masks_follow_the_construction_rules() {
+    let spec = spec("workspace-sharing", small());
+    let mut env = Env::new(spec.clone());
+    assert_eq!(env.mask(), [true, true, true, false, true], "nothing open: no P+");
+    env.step(Action { kind: ActionType::Fence, p: [0.9, 0.9, 0.0] });
+    assert_eq!(env.mask(), [false, false, false, true, false], "a fence with one point is incomplete");
+    env.step(Action { kind: ActionType::Point, p: [0.95, 0.9, 0.0] });
+    assert_eq!(env.mask(), [true, true, true, true, true], "complete, not full");
+    for _ in 2..spec.cell.file.measures.physical_barrier.max_points {
+        env.step(Action { kind: ActionType::Point, p: [0.95, 0.5, 0.0] });
+    }
+    assert!(!env.mask()[3], "a full fence takes no more points");
+    // A zone: first corner, second corner, then optionally its window; then full.
+    env.step(Action { kind: ActionType::Zone, p: [-0.2, -0.2, -0.5] });
+    assert_eq!(env.mask(), [false, false, false, true, false]);
+    env.step(Action { kind: ActionType::Point, p: [0.2, 0.2, 0.5] });
+    assert!(env.mask()[0] && env.mask()[3]);
+    env.step(Action { kind: ActionType::Point, p: [-1.0, 1.0, 0.0] });
+    assert!(!env.mask()[3]);
+    // At max_zones no further zone may be started.
+    env.step(Action { kind: ActionType::Zone, p: [0.5, 0.5, 0.0] });
+    env.step(Action { kind: ActionType::Point, p: [0.6, 0.6, 0.5] });
+    assert!(!env.mask()[2], "max_zones reached");
+    // A masked-out action is taken as END.
+    let s = env.step(Action { kind: ActionType::Zone, p: [0.0; 3] });
+    assert!(s.terminated);
+}
+
+#[test]
+fn observation_shapes_and_contents() {
+    let spec = spec("workspace-sharing", small());
+    let env = Env::new(spec.clone());
+    let [g, t, a, m] = spec.observation_sizes();
+    let (mut grids, mut tcp, mut actions, mut mask) = (vec![9.0; g], vec![9.0; t], vec![9.0; a], vec![9.0; m]);
+    env.observe(&mut grids, &mut tcp, &mut actions, &mut mask);
+    assert_eq!(g, 8 * 8 * 16 * 16);
+    assert!(grids.iter().all(|v| (0.0..=1.0).contains(v)));
+    assert!(tcp.iter().all(|v| (-1.0..=1.0).contains(v)));
+    assert!(actions.iter().all(|v| *v == 0.0));
+    assert_eq!(mask, vec![1.0, 1.0, 1.0, 0.0, 1.0]);
+    assert_eq!(a, spec.cell.file.measures.max_actions * ACTION_TOKEN);
+    // WC (channel 0) equals the policy scene's component cells in every frame.
+    let cells = 16 * 16;
+    let wc: usize = grids[0..cells].iter().filter(|v| **v == 1.0).count();
+    assert_eq!(wc, spec.scene.wc.count());
+}
+
+#[test]
+fn vectorised_steps_are_deterministic() {
+    let spec = spec("direct-collaboration", small());
+    let run = || {
+        let mut v = VecEnv::new(spec.clone(), 4);
+        let mut rng = SplitMix64::new(3);
+        let mut rewards = Vec::new();
+        let mut out = vec![Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false }; 4];
+        for _ in 0..30 {
+            let actions: Vec<Action> = v.envs.iter().map(|e| random_action(e, &mut rng)).collect();
+            v.step(&actions, &mut out);
+            rewards.extend(out.iter().map(|o| o.reward));
+        }
+        (rewards, v.rejections())
+    };
+    assert_eq!(run(), run());
+}
