@@ -1065,6 +1065,11 @@ impl Validator<'_> {
         if db.max_points < 2 {
             return Err(self.err("measures.detection_barrier.max_points", "a barrier needs at least 2 points"));
         }
+        // The curtain's minimum distance must be computable, or no curtain could ever count.
+        if let Err(e) = crate::limits::iso13855_min_distance(db.response_time_s, db.resolution_m, db.iso13855) {
+            let key = if matches!(e, crate::limits::LimitsError::EditionNotImplemented { .. }) { "iso13855" } else { "resolution" };
+            return Err(self.err(format!("measures.detection_barrier.{key}"), e.to_string()));
+        }
         let ratio = m.tcp_zone.min_speed_ratio;
         if !(ratio > 0.0 && ratio <= 1.0) {
             return Err(self.err("measures.tcp_zone.min_speed_ratio", format!("a speed ratio lies in (0, 1], got {ratio}")));

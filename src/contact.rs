@@ -87,10 +87,11 @@ impl FixedSurfaces {
     /// within `max_m`. A point already inside a solid (the robot passing through a
     /// component: a layout error) gets the distance to where the ray leaves it, so such
     /// contacts lean towards clamping, the conservative side.
-    pub fn nearest_ahead(&self, origin: &Point3<f64>, direction: &Vector3<f64>, max_m: f64) -> Option<SurfaceHit> {
+    /// Surfaces before index `first` are skipped.
+    pub fn nearest_ahead(&self, first: usize, origin: &Point3<f64>, direction: &Vector3<f64>, max_m: f64) -> Option<SurfaceHit> {
         let ray = Ray::new(*origin, *direction);
         let mut best: Option<SurfaceHit> = None;
-        for (i, s) in self.surfaces.iter().enumerate() {
+        for (i, s) in self.surfaces.iter().enumerate().skip(first) {
             if let Some(toi) = s.shape.cast_ray(&s.pose, &ray, max_m, false)
                 && best.is_none_or(|b| toi < b.distance_m)
             {
@@ -145,20 +146,20 @@ mod tests {
         ];
         let mut s = FixedSurfaces::from_components(&comps);
         let down = -Vector3::z();
-        let hit = s.nearest_ahead(&Point3::new(0.5, 0.5, 0.9), &down, 1.0).unwrap();
+        let hit = s.nearest_ahead(0, &Point3::new(0.5, 0.5, 0.9), &down, 1.0).unwrap();
         assert_eq!(s.surfaces[hit.surface].name, "table");
         assert!((hit.distance_m - 0.1).abs() < 1e-9);
-        let hit = s.nearest_ahead(&Point3::new(2.0, 0.0, 1.0), &Vector3::x(), 2.0).unwrap();
+        let hit = s.nearest_ahead(0, &Point3::new(2.0, 0.0, 1.0), &Vector3::x(), 2.0).unwrap();
         assert!((hit.distance_m - 0.8).abs() < 1e-9, "{hit:?}");
         // Above the notch of the L there is nothing; above its arm there is.
-        assert!(s.nearest_ahead(&Point3::new(6.5, 1.5, 1.2), &down, 1.0).is_none());
-        let hit = s.nearest_ahead(&Point3::new(5.5, 1.5, 1.2), &down, 1.0).unwrap();
+        assert!(s.nearest_ahead(0, &Point3::new(6.5, 1.5, 1.2), &down, 1.0).is_none());
+        let hit = s.nearest_ahead(0, &Point3::new(5.5, 1.5, 1.2), &down, 1.0).unwrap();
         assert!((hit.distance_m - 0.2).abs() < 1e-9);
         s.add_wall("fence", &[[0.0, -1.0], [1.0, -1.0]], 1.4, 0.05);
-        let hit = s.nearest_ahead(&Point3::new(0.5, -0.5, 1.0), &-Vector3::y(), 1.0).unwrap();
+        let hit = s.nearest_ahead(0, &Point3::new(0.5, -0.5, 1.0), &-Vector3::y(), 1.0).unwrap();
         assert_eq!(s.surfaces[hit.surface].name, "fence");
         assert!((hit.distance_m - 0.475).abs() < 1e-9);
-        assert!(s.nearest_ahead(&Point3::new(0.5, -0.5, 1.5), &-Vector3::y(), 1.0).is_none());
+        assert!(s.nearest_ahead(0, &Point3::new(0.5, -0.5, 1.5), &-Vector3::y(), 1.0).is_none());
         assert_eq!(floor_ahead(&Point3::new(0.0, 0.0, 0.3), &down), Some(0.3));
         assert_eq!(floor_ahead(&Point3::new(0.0, 0.0, 0.3), &Vector3::x()), None);
     }

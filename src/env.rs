@@ -11,8 +11,8 @@ use rayon::prelude::*;
 use crate::cell::{Cell, Grid};
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
-use crate::measures::{Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures, barrier_cells, validate_measure};
-use crate::risk::RiskModel;
+use crate::measures::{Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures, apply_measures_cached, barrier_cells, validate_measure};
+use crate::risk::{FloorCache, RiskModel};
 use crate::robot::Robot;
 use crate::scene::Scene;
 
@@ -64,7 +64,7 @@ pub struct EnvConfig {
 
 impl Default for EnvConfig {
     fn default() -> Self {
-        EnvConfig { frames: 16, rows: 32, cols: 32, surface_points: 600 }
+        EnvConfig { frames: 16, rows: 32, cols: 32, surface_points: 200 }
     }
 }
 
@@ -243,6 +243,8 @@ pub struct Env {
     /// Window and cells of each accepted light curtain (DBO at the frames of its window).
     curtain_cells: Vec<([f64; 2], BitGrid)>,
     pub rejections: Rejections,
+    /// Floor states of recent evaluations: most completions change only part of it.
+    floor_cache: FloorCache,
 }
 
 impl Env {
@@ -251,7 +253,7 @@ impl Env {
         let figures = spec.baseline.clone();
         let tokens = Vec::with_capacity(spec.max_actions());
         let fence_cells = BitGrid::for_grid(&spec.cell.grid);
-        Env { spec, measures: Vec::new(), open: None, tokens, applied, figures, fence_cells, curtain_cells: Vec::new(), rejections: Rejections::default() }
+        Env { spec, measures: Vec::new(), open: None, tokens, applied, figures, fence_cells, curtain_cells: Vec::new(), rejections: Rejections::default(), floor_cache: FloorCache::default() }
     }
 
     /// Back to the cell without measures (keeps the rejection counters).
@@ -377,7 +379,8 @@ impl Env {
         }
         let mut trial = self.measures.clone();
         trial.push(measure);
-        let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &trial);
+        let hints: Vec<f64> = self.applied.zones.iter().map(|z| z.speed_ratio).collect();
+        let applied = apply_measures_cached(&spec.cell, &spec.scene, &spec.model, &trial, &mut self.floor_cache, &hints);
         let new = trial.len() - 1;
         if applied.barrier_hits.iter().any(|h| h.measure == new) {
             return reject(self, outcome, |r| &mut r.barrier_hit);

@@ -20,7 +20,7 @@ use crate::error::InputError;
 use crate::geometry::{FloorPoint, bounding_rect, point_segment_distance};
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::limits::iso13855_min_distance;
-use crate::risk::{Assessment, Conditions, RiskModel, assess};
+use crate::risk::{Assessment, Conditions, FloorCache, RiskModel, assess_cached, frame_levels};
 use crate::scene::{Scene, SweepScratch};
 
 /// A fence along a floor polyline.
@@ -208,7 +208,10 @@ pub struct ZoneStatus {
     pub speed_ratio: f64,
     /// Every contact at the zone's frames is acceptable at that ratio.
     pub feasible: bool,
-    /// The limit to configure: SR_z × the fastest programmed TCP speed in the zone, m/s.
+    /// The fastest TCP speed in the zone once slowed, m/s: SR_z × the fastest
+    /// programmed TCP speed there. The assessment slows the whole motion in the zone by
+    /// SR_z (a speed override); a bare TCP speed cap at this value would leave slower
+    /// parts of the motion faster than assessed.
     pub tcp_limit_mps: f64,
     /// Frames where the zone is active and holds the TCP.
     pub frames: Vec<usize>,
@@ -234,12 +237,70 @@ pub struct Applied {
     pub assessment: Assessment,
 }
 
-/// Tolerance of the speed-ratio search; the ratio found is on the acceptable side.
-const SPEED_RATIO_TOLERANCE: f64 = 1e-3;
+/// Steps of the speed-ratio ladder from `min_speed_ratio` to 1: the ratio found is
+/// on the acceptable side, within (1 − min) / 1000 ≤ 0.001 of the exact limit.
+const RATIO_STEPS: usize = 1000;
+
+/// The largest step k in 0..=RATIO_STEPS with `ok(k)`, for `ok` true up to some step
+/// and false beyond (risk is monotone in speed), searched outwards from `hint`; and
+/// whether any step is acceptable at all (else 0).
+fn largest_acceptable_step(hint: usize, ok: &mut dyn FnMut(usize) -> bool) -> (usize, bool) {
+    let top = RATIO_STEPS;
+    let hint = hint.min(top);
+    // Bracket: lo acceptable, hi not (or lo = top).
+    let (mut lo, mut hi);
+    if ok(hint) {
+        if hint == top {
+            return (top, true);
+        }
+        lo = hint;
+        let mut step = 1;
+        loop {
+            let probe = (lo + step).min(top);
+            if ok(probe) {
+                lo = probe;
+                if probe == top {
+                    return (top, true);
+                }
+                step *= 2;
+            } else {
+                hi = probe;
+                break;
+            }
+        }
+    } else {
+        hi = hint;
+        let mut step = 1;
+        loop {
+            if hi == 0 {
+                return (0, false);
+            }
+            let probe = hi.saturating_sub(step);
+            if ok(probe) {
+                lo = probe;
+                break;
+            }
+            hi = probe;
+            step *= 2;
+        }
+    }
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if ok(mid) { lo = mid } else { hi = mid }
+    }
+    (lo, true)
+}
 
 /// Applies `measures` to the cell and assesses the result. TCP zone limits are found
 /// by bisection (risk is monotone in speed), each zone in turn until none changes.
 pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure]) -> Applied {
+    apply_measures_cached(cell, scene, model, measures, &mut FloorCache::default(), &[])
+}
+
+/// [`apply_measures`], reusing floor states of earlier evaluations and starting each
+/// zone's search from `hints` (its ratio before, in zone order): same result, fewer
+/// evaluations when a new measure changes little.
+pub fn apply_measures_cached(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure], cache: &mut FloorCache, hints: &[f64]) -> Applied {
     let grid = &scene.grid;
     let n = scene.frames();
     let mut fixed = Conditions::baseline(cell, scene);
@@ -263,15 +324,23 @@ pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &
         .collect();
     let mut ratios = vec![1.0; zones.len()];
     let min_ratio = devices.tcp_zone.min_speed_ratio;
-    let evaluate = |ratios: &[f64]| -> (Conditions, Vec<CurtainStatus>) {
+    // The stopping footprint at a lower speed matters to the risk only through the
+    // light curtains' distances; the search skips it when there are none.
+    let curtains_present = measures.iter().any(|m| matches!(m, Measure::DetectionBarrier(_)));
+    let evaluate = |ratios: &[f64], footprints: bool| -> (Conditions, Vec<CurtainStatus>) {
         let mut sr = vec![1.0; n];
         for (z, frames) in holds.iter().enumerate() {
             for &t in frames {
                 sr[t] = f64::min(sr[t], ratios[z]);
             }
         }
-        conditions_at(cell, scene, measures, &fixed, &walls, sr)
+        conditions_at(cell, scene, measures, &fixed, &walls, sr, footprints)
     };
+    // Each zone's ratio is the largest step of a fixed ladder on [min, 1] at which its
+    // frames are acceptable: unique for a monotone risk, so a search that starts from
+    // a hint (the ratio before the latest measure) finds what a cold search finds.
+    let ratio_of = |k: usize| min_ratio + (1.0 - min_ratio) * k as f64 / RATIO_STEPS as f64;
+    let mut steps: Vec<usize> = (0..zones.len()).map(|z| hints.get(z).map(|&h| ((h - min_ratio) / (1.0 - min_ratio) * RATIO_STEPS as f64).round().clamp(0.0, RATIO_STEPS as f64) as usize).unwrap_or(RATIO_STEPS)).collect();
     let mut feasible = vec![true; zones.len()];
     for _pass in 0..zones.len().max(1) * 2 {
         let mut changed = false;
@@ -279,45 +348,33 @@ pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &
             if holds[z].is_empty() {
                 continue;
             }
-            let ok = |r: f64, ratios: &mut Vec<f64>| {
-                ratios[z] = r;
-                let (cond, _) = evaluate(ratios);
-                frames_acceptable(scene, model, &cond, &holds[z])
-            };
             let mut trial = ratios.clone();
-            let before = ratios[z];
-            let found = if ok(1.0, &mut trial) {
-                feasible[z] = true;
-                1.0
-            } else if !ok(min_ratio, &mut trial) {
-                feasible[z] = false;
-                min_ratio
-            } else {
-                feasible[z] = true;
-                let (mut lo, mut hi) = (min_ratio, 1.0);
-                while hi - lo > SPEED_RATIO_TOLERANCE {
-                    let mid = (lo + hi) / 2.0;
-                    if ok(mid, &mut trial) { lo = mid } else { hi = mid }
-                }
-                lo
+            let mut ok = |k: usize| {
+                trial[z] = ratio_of(k);
+                let (cond, _) = evaluate(&trial, curtains_present);
+                frames_acceptable(scene, model, &cond, &holds[z], cache)
             };
-            ratios[z] = found;
-            changed |= (found - before).abs() > SPEED_RATIO_TOLERANCE / 2.0;
+            let (k, possible) = largest_acceptable_step(steps[z], &mut ok);
+            steps[z] = k;
+            feasible[z] = possible;
+            changed |= ratio_of(k) != ratios[z];
+            ratios[z] = ratio_of(k);
         }
         if !changed {
             break;
         }
     }
-    let (conditions, curtains) = evaluate(&ratios);
-    let assessment = assess(scene, model, &conditions);
+    let (conditions, curtains) = evaluate(&ratios, true);
+    let assessment = assess_cached(scene, model, &conditions, cache);
     let zone_status = zones
         .iter()
         .enumerate()
         .map(|(k, (i, zone))| {
             let peak = holds[k].iter().map(|&t| scene.tcp_vel[t].norm()).fold(0.0, f64::max);
+            let (t0, t1) = (scene.path.start_s(), scene.path.start_s() + scene.path.duration_s());
             let active_s = match zone.active_s {
-                Some([a, b]) => b - a,
-                None => scene.path.duration_s(),
+                Some([a, b]) => (b.min(t1) - a.max(t0)).max(0.0),
+                None => t1 - t0,
             };
             ZoneStatus {
                 measure: *i,
@@ -337,14 +394,14 @@ fn in_window(w: Option<[f64; 2]>, t: f64) -> bool {
 }
 
 /// Are all contacts at `frames` at or below the acceptable level?
-fn frames_acceptable(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize]) -> bool {
-    let a = assess(scene, model, cond);
-    frames.iter().all(|&t| a.frame_max_level[t] <= model.acceptable)
+fn frames_acceptable(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize], cache: &mut FloorCache) -> bool {
+    frame_levels(scene, model, cond, frames, cache).iter().all(|&l| l <= model.acceptable)
 }
 
-/// The conditions for speed ratios `sr`: stop times and stopping footprints at that
-/// speed, detection barriers judged frame by frame.
-fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Conditions, walls: &BitGrid, sr: Vec<f64>) -> (Conditions, Vec<CurtainStatus>) {
+/// The conditions for speed ratios `sr`: stop times and (with `footprints`) stopping
+/// footprints at that speed, detection barriers judged frame by frame.
+#[allow(clippy::too_many_arguments)]
+fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Conditions, walls: &BitGrid, sr: Vec<f64>, footprints: bool) -> (Conditions, Vec<CurtainStatus>) {
     let grid = &scene.grid;
     let n = scene.frames();
     let db = &cell.file.measures.detection_barrier;
@@ -353,9 +410,13 @@ fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Condi
     let mut scratch = SweepScratch::new(scene);
     for t in 0..n {
         if sr[t] < 1.0 {
-            let mut g = BitGrid::for_grid(grid);
-            stop_time_s[t] = scene.stopping_footprint(t, sr[t], &mut scratch, &mut g).0;
-            sro[t] = g;
+            if footprints {
+                let mut g = BitGrid::for_grid(grid);
+                stop_time_s[t] = scene.stopping_footprint(t, sr[t], &mut scratch, &mut g).0;
+                sro[t] = g;
+            } else {
+                stop_time_s[t] = scene.stop_time(t, sr[t], &mut scratch);
+            }
         }
     }
     let mut blocked = vec![walls.clone(); n];
@@ -373,8 +434,9 @@ fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Condi
                 continue;
             }
             let stop = db.response_time_s + db.switching_time_s + stop_time_s[t];
-            // The cell file's resolution and edition were validated; a refusal here
-            // (edition 2024) leaves the curtain ineffective, which the check reports.
+            // The cell's curtain settings were checked against the calculator when the
+            // cell was loaded, so a refusal cannot happen here; were it to, the curtain
+            // would count as ineffective, the safe side.
             let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855).map(|d| d.min_distance_m).unwrap_or(f64::INFINITY);
             let actual_m = distance_to_cells(grid, &b.points, &sro[t]);
             let effective = actual_m >= required_m;
@@ -440,7 +502,7 @@ pub fn distance_to_cells(grid: &crate::cell::Grid, points: &[FloorPoint], cells:
 pub struct MeasureEntry {
     #[serde(flatten)]
     pub measure: Measure,
-    /// Frame and time where the robot would hit this fence.
+    /// Where the robot would hit this fence (measure index from 0, first frame).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hit_by_robot: Option<BarrierHit>,
     /// For a detection barrier: effective at every frame of its window?

@@ -369,8 +369,8 @@ fn render_measures(r: &Report) -> String {
                 match &m.zone {
                     Some(zs) if zs.frames.is_empty() => "never holds the TCP".to_string(),
                     Some(zs) => format!(
-                        "speed ratio {:.3}: TCP limit {:.3} m/s{}",
-                        zs.speed_ratio,
+                        "slow the motion to {:.1} % in the zone (TCP at most {:.3} m/s){}",
+                        zs.speed_ratio * 100.0,
                         zs.tcp_limit_mps,
                         if zs.feasible { "" } else { " — NO ratio makes the contacts acceptable" }
                     ),

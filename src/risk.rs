@@ -139,6 +139,13 @@ pub struct RiskModel {
     discs: Vec<ReachDisc>,
     /// Padding of the disc-count grids, cells: the largest reach.
     pad: usize,
+    /// Nearest component ahead of each moving point, `[t * points + n]`, looking along
+    /// both one-sided motions as far as the largest gap plus the travel at full speed:
+    /// components never move, so every evaluation (measures only slow the robot and add
+    /// surfaces after the components) can start from these.
+    component_hits: Vec<Option<SurfaceHit>>,
+    /// Components come first among the conditions' surfaces.
+    component_count: usize,
 }
 
 impl RiskModel {
@@ -195,6 +202,24 @@ impl RiskModel {
         }
         let discs: Vec<ReachDisc> = reaches.iter().map(|&r| ReachDisc::new(r, grid.cell_m)).collect();
         let pad = discs.iter().map(|d| d.radius).max().unwrap_or(0);
+        let components = FixedSurfaces::from_components(&cell.components);
+        let max_gap = BodyRegion::ALL.iter().map(|r| body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
+        let np = scene.points.len();
+        let component_hits = (0..scene.frames() * np)
+            .into_par_iter()
+            .map(|i| {
+                let t = i / np;
+                let v = scene.point_vel[i];
+                let speed = v.norm();
+                if speed < MIN_HAZARD_SPEED_MPS {
+                    return None;
+                }
+                let travel = stopping_travel_m(scene, speed, scene.stop_time_s[t]);
+                let other = scene.point_vel_other[i];
+                let other_dir = (other.norm() >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
+                surfaces_ahead(&components, 0, &scene.point_pos[i], v / speed, other_dir, max_gap + travel).0
+            })
+            .collect();
         Ok(RiskModel {
             body,
             permissible,
@@ -208,6 +233,8 @@ impl RiskModel {
             region_disc,
             discs,
             pad,
+            component_hits,
+            component_count: cell.components.len(),
         })
     }
 }
@@ -484,35 +511,93 @@ fn label_regions(obstacles: &BitGrid) -> Vec<u16> {
     label
 }
 
+/// The accessible area and disc counts for one set of blocked cells and reach
+/// obstacles: what an evaluation needs of the floor, independent of the robot's speed.
+pub struct FloorState {
+    blocked: BitGrid,
+    obstacles: BitGrid,
+    haa: BitGrid,
+    /// One per area.
+    counts: Vec<DiscCounts>,
+}
+
+/// Floor states kept between evaluations: the TCP-zone search and the environment
+/// re-assess the same floor at many speeds.
+#[derive(Default, Clone)]
+pub struct FloorCache {
+    entries: Vec<std::sync::Arc<FloorState>>,
+}
+
+/// Floor states a cache keeps; the oldest is dropped first.
+const FLOOR_CACHE_ENTRIES: usize = 16;
+
+impl FloorCache {
+    fn get(&mut self, grid: &crate::cell::Grid, model: &RiskModel, blocked: &BitGrid, obstacles: &BitGrid) -> std::sync::Arc<FloorState> {
+        if let Some(e) = self.entries.iter().find(|e| &e.blocked == blocked && &e.obstacles == obstacles) {
+            return e.clone();
+        }
+        let mut haa = BitGrid::for_grid(grid);
+        accessible_area(grid, blocked, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut haa);
+        let counts = model.areas.par_iter().map(|a| DiscCounts::new(grid, model, &haa, &a.cells, obstacles)).collect();
+        let state = std::sync::Arc::new(FloorState { blocked: blocked.clone(), obstacles: obstacles.clone(), haa, counts });
+        if self.entries.len() >= FLOOR_CACHE_ENTRIES {
+            self.entries.remove(0);
+        }
+        self.entries.push(state.clone());
+        state
+    }
+}
+
+/// The floor state of each frame an evaluation looks at.
+struct Prepared {
+    /// `None` for frames not looked at.
+    floor: Vec<Option<std::sync::Arc<FloorState>>>,
+}
+
+impl Prepared {
+    fn new(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize], cache: &mut FloorCache) -> Prepared {
+        let mut floor = vec![None; scene.frames()];
+        for &t in frames {
+            floor[t] = Some(cache.get(&scene.grid, model, &cond.blocked[t], &cond.reach_obstacles[t]));
+        }
+        Prepared { floor }
+    }
+
+    fn state(&self, t: usize) -> &FloorState {
+        self.floor[t].as_deref().unwrap_or_else(|| unreachable!("frame {t} was not prepared"))
+    }
+
+    fn counts(&self, t: usize, f: usize) -> &DiscCounts {
+        &self.state(t).counts[f]
+    }
+}
+
+/// The highest risk level at each of `frames` (the TCP-zone search needs no more).
+pub fn frame_levels(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize], cache: &mut FloorCache) -> Vec<u8> {
+    let prepared = Prepared::new(scene, model, cond, frames, cache);
+    let slots = model.areas.len() * 12 * scene.robot.links.len();
+    frames
+        .par_iter()
+        .map(|&t| {
+            let fr = assess_frame(scene, model, cond, &|f| prepared.counts(t, f), t, slots);
+            fr.worst.iter().flatten().map(|c| c.level).max().unwrap_or(0)
+        })
+        .collect()
+}
+
 /// Runs the risk model of DESIGN §4 on a scene under given conditions.
 pub fn assess(scene: &Scene, model: &RiskModel, cond: &Conditions) -> Assessment {
+    assess_cached(scene, model, cond, &mut FloorCache::default())
+}
+
+/// [`assess`], reusing floor states of earlier evaluations.
+pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache: &mut FloorCache) -> Assessment {
     let grid = &scene.grid;
     let n_frames = scene.frames();
-    // HAA per frame; frames with the same blocked cells share one computation.
-    let mut distinct_haa: Vec<BitGrid> = Vec::new();
-    let mut haa_id: Vec<usize> = Vec::with_capacity(n_frames);
-    let mut scratch = AccessScratch::default();
-    for t in 0..n_frames {
-        let same = |p: usize| cond.blocked[p] == cond.blocked[t] && cond.reach_obstacles[p] == cond.reach_obstacles[t];
-        if let Some(prev) = (0..t).rev().find(|&p| same(p)) {
-            haa_id.push(haa_id[prev]);
-            continue;
-        }
-        let mut out = BitGrid::for_grid(grid);
-        accessible_area(grid, &cond.blocked[t], model.clearance_m, &model.entry, &mut scratch, &mut out);
-        haa_id.push(distinct_haa.len());
-        distinct_haa.push(out);
-    }
-    let haa: Vec<BitGrid> = haa_id.iter().map(|&i| distinct_haa[i].clone()).collect();
-    // The frame whose obstacles each distinct HAA goes with.
-    let first_frame: Vec<usize> = (0..distinct_haa.len()).map(|h| haa_id.iter().position(|&i| i == h).unwrap_or(0)).collect();
-    // Disc counts of (HAA ∩ area) per distinct HAA, area and reach.
-    let pairs: Vec<(usize, usize)> = (0..distinct_haa.len()).flat_map(|h| (0..model.areas.len()).map(move |f| (h, f))).collect();
-    let counts: Vec<DiscCounts> = pairs
-        .par_iter()
-        .map(|&(h, f)| DiscCounts::new(grid, model, &distinct_haa[h], &model.areas[f].cells, &cond.reach_obstacles[first_frame[h]]))
-        .collect();
-    let counts_of = |t: usize, f: usize| &counts[haa_id[t] * model.areas.len() + f];
+    let all: Vec<usize> = (0..n_frames).collect();
+    let prepared = Prepared::new(scene, model, cond, &all, cache);
+    let haa: Vec<BitGrid> = (0..n_frames).map(|t| prepared.state(t).haa.clone()).collect();
+    let counts_of = |t: usize, f: usize| prepared.counts(t, f);
     let mut mhaa_blocked = Vec::new();
     for (m, (_, cells)) in model.mandatory.iter().enumerate() {
         for (t, h) in haa.iter().enumerate() {
@@ -611,8 +696,6 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
     let np = scene.points.len();
     let sr = cond.speed_ratio[t];
-    let reaction = scene.stopping.reaction_time_s;
-    let braking = (cond.stop_time_s[t] - reaction).max(0.0);
     let max_gap = BodyRegion::ALL.iter().map(|r| model.body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
     for n in 0..np {
         let v = scene.point_vel[t * np + n];
@@ -629,8 +712,7 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
         let padded_index = cy as usize * px_n + cx as usize;
         let in_grid = grid.cell_of([p.x, p.y]).map(|(ix, iy)| iy * nx + ix);
         let link = scene.points.link[n] as usize;
-        // Travel until stopped: reaction at full speed, then linear braking.
-        let travel = speed * (reaction + braking / 2.0);
+        let travel = stopping_travel_m(scene, speed, cond.stop_time_s[t]);
         let dir = v / v.norm();
         let other = scene.point_vel_other[t * np + n];
         let other_dir = (other.norm() * sr >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
@@ -652,7 +734,12 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
                     continue;
                 }
                 let po = count as f64 / model.discs[d].cells as f64;
-                let (hit, floor) = *ahead.get_or_insert_with(|| surfaces_ahead(&cond.surfaces, &p, dir, other_dir, max_gap + travel));
+                let (hit, floor) = *ahead.get_or_insert_with(|| {
+                    // Components from the model's table, the surfaces measures add by ray.
+                    let (extra, floor) = surfaces_ahead(&cond.surfaces, model.component_count, &p, dir, other_dir, max_gap + travel);
+                    let known = model.component_hits[t * np + n];
+                    (nearer(known, extra), floor)
+                });
                 let gap = limits.crushing_gap_m();
                 let cause = match (hit, floor) {
                     (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface { surface: h.surface, distance_m: h.distance_m, gap_m: gap, travel_m: travel },
@@ -702,10 +789,26 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
     FrameResult { worst, r_grid, po_sum, r_sum, r_entries }
 }
 
-/// The nearest fixed surface and the floor ahead of a point, looking along its motion
-/// on both sides of the frame (the farther-moving side and, if it moves, the other).
+/// Travel of a point moving at `speed_mps` until the robot has stopped: reaction at
+/// full speed, then linear braking over the rest of the stop time `stop_time_s`, m.
+fn stopping_travel_m(scene: &Scene, speed_mps: f64, stop_time_s: f64) -> f64 {
+    let reaction = scene.stopping.reaction_time_s;
+    speed_mps * (reaction + (stop_time_s - reaction).max(0.0) / 2.0)
+}
+
+fn nearer(a: Option<SurfaceHit>, b: Option<SurfaceHit>) -> Option<SurfaceHit> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(if y.distance_m < x.distance_m { y } else { x }),
+        (x, y) => x.or(y),
+    }
+}
+
+/// The nearest fixed surface (from index `first` on) and the floor ahead of a point,
+/// looking along its motion on both sides of the frame (the farther-moving side and,
+/// if it moves, the other).
 fn surfaces_ahead(
     surfaces: &FixedSurfaces,
+    first: usize,
     p: &nalgebra::Point3<f64>,
     dir: nalgebra::Vector3<f64>,
     other_dir: Option<nalgebra::Vector3<f64>>,
@@ -715,14 +818,10 @@ fn surfaces_ahead(
         (Some(x), Some(y)) => Some(x.min(y)),
         (x, y) => x.or(y),
     };
-    let mut hit = surfaces.nearest_ahead(p, &dir, max_m);
+    let mut hit = surfaces.nearest_ahead(first, p, &dir, max_m);
     let mut floor = floor_ahead(p, &dir);
     if let Some(d) = other_dir {
-        if let Some(h) = surfaces.nearest_ahead(p, &d, max_m)
-            && hit.is_none_or(|b| h.distance_m < b.distance_m)
-        {
-            hit = Some(h);
-        }
+        hit = nearer(hit, surfaces.nearest_ahead(first, p, &d, max_m));
         floor = nearest(floor, floor_ahead(p, &d));
     }
     (hit, floor)

@@ -348,6 +348,11 @@ impl Scene {
         (stop_time, travel_m)
     }
 
+    /// The stop time T_s of frame `t` at `speed_ratio` of the programmed speed, s.
+    pub fn stop_time(&self, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> f64 {
+        self.stopping.stop(&self.robot, self.q_at(t), self.qdot_at(t), speed_ratio, &mut scratch.stopped)
+    }
+
     /// An upper bound of how far any surface point moves between joint values `a`
     /// (with link poses `poses`) and `b` along the straight joint-space line: each
     /// revolute joint moves a point by at most |Δq| times its distance from the joint

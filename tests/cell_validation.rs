@@ -185,3 +185,12 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn light_curtain_settings_the_calculator_refuses_are_refused_at_load() {
+    for (setting, key) in [("iso13855: 2024", "measures.detection_barrier.iso13855"), ("resolution: 0.09", "measures.detection_barrier.resolution")] {
+        let yaml = common::ur5e_cell_yaml().replace("mandatory_access:", &format!("measures: {{ detection_barrier: {{ {setting} }} }}\nmandatory_access:"));
+        let err = Cell::from_yaml(&yaml, &common::scratch_dir("curtain_settings").join("cell.yaml")).unwrap_err();
+        assert_eq!(err.key, key, "{err}");
+    }
+}
