@@ -37,7 +37,9 @@ fn assessment(c: &mut Criterion) {
     let scene = Scene::build(&cell).expect("scene builds");
     let model = RiskModel::new(&cell, &scene).expect("risk model");
     let conditions = Conditions::baseline(&cell, &scene);
-    c.bench_function("risk computation on a built scene (workspace-sharing)", |b| b.iter(|| assess(&scene, &model, &conditions)));
+    c.bench_function("risk computation on a built scene (workspace-sharing)", |b| {
+        b.iter(|| assess(&scene, &model, &conditions))
+    });
 }
 
 criterion_group! {

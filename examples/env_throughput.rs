@@ -33,7 +33,8 @@ fn main() {
         let mut vec = VecEnv::new(spec, envs);
         let mut rng = SplitMix64::new(1);
         let mut actions = vec![Action { kind: ActionType::End, p: [0.0; 3] }; envs];
-        let mut out = vec![Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false }; envs];
+        let mut out =
+            vec![Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false }; envs];
         let (mut steps, mut episodes, mut successes) = (0u64, 0u64, 0u64);
         let start = Instant::now();
         while start.elapsed() < Duration::from_secs_f64(seconds) {
@@ -55,7 +56,10 @@ fn main() {
         }
         let elapsed = start.elapsed().as_secs_f64();
         let r = vec.rejections();
-        println!("cell={} threads={threads} envs={envs} steps={steps} episodes={episodes} successes={successes}", cell.file.name);
+        println!(
+            "cell={} threads={threads} envs={envs} steps={steps} episodes={episodes} successes={successes}",
+            cell.file.name
+        );
         println!(
             "rejected: invalid_geometry={} barrier_hit={} curtain_ineffective={} mhaa_blocked={}",
             r.invalid_geometry, r.barrier_hit, r.curtain_ineffective, r.mhaa_blocked

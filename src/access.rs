@@ -54,7 +54,14 @@ impl Entry {
 }
 
 /// Computes HAA into `out` for the `blocked` cells.
-pub fn accessible_area(grid: &Grid, blocked: &BitGrid, clearance_m: f64, entry: &Entry, scratch: &mut AccessScratch, out: &mut BitGrid) {
+pub fn accessible_area(
+    grid: &Grid,
+    blocked: &BitGrid,
+    clearance_m: f64,
+    entry: &Entry,
+    scratch: &mut AccessScratch,
+    out: &mut BitGrid,
+) {
     let (nx, ny) = (grid.nx, grid.ny);
     let r_cells = clearance_m / grid.cell_m;
     // A centre is valid when its distance to the nearest blocked cell's edge is at

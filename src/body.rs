@@ -165,14 +165,12 @@ impl RegionLimits {
 
     /// Transient force limit `F_T = factor · F_s`, in N; `None` where not permissible.
     pub fn transient_force_n(&self) -> Option<f64> {
-        self.transient_factor
-            .map(|factor| factor * self.quasi_static_force_n)
+        self.transient_factor.map(|factor| factor * self.quasi_static_force_n)
     }
 
     /// Transient pressure limit `p_T = factor · p_s`, in N/cm²; `None` where not permissible.
     pub fn transient_pressure_n_per_cm2(&self) -> Option<f64> {
-        self.transient_factor
-            .map(|factor| factor * self.quasi_static_pressure_n_per_cm2)
+        self.transient_factor.map(|factor| factor * self.quasi_static_pressure_n_per_cm2)
     }
 
     /// Effective spring constant `k` of the region, in N/mm as Table A.3 gives it
@@ -220,10 +218,7 @@ impl RegionLimits {
     fn validate(&self) -> Result<(), BodyModelError> {
         let positive = [
             ("quasi_static_force_n", self.quasi_static_force_n),
-            (
-                "quasi_static_pressure_n_per_cm2",
-                self.quasi_static_pressure_n_per_cm2,
-            ),
+            ("quasi_static_pressure_n_per_cm2", self.quasi_static_pressure_n_per_cm2),
             ("spring_constant_n_per_mm", self.spring_constant_n_per_mm),
             ("effective_mass_kg", self.effective_mass_kg),
             ("band_high_m", self.band_high_m),
@@ -245,29 +240,16 @@ impl RegionLimits {
             ));
         }
         if !(self.band_low_m.is_finite() && self.band_low_m >= 0.0) {
-            return Err(self.error(
-                "band_low_m",
-                self.band_low_m,
-                "a finite number of at least 0",
-            ));
+            return Err(self.error("band_low_m", self.band_low_m, "a finite number of at least 0"));
         }
         if self.band_low_m >= self.band_high_m {
-            return Err(self.error(
-                "band_low_m",
-                self.band_low_m,
-                "below band_high_m, the top of the height band",
-            ));
+            return Err(self.error("band_low_m", self.band_low_m, "below band_high_m, the top of the height band"));
         }
         Ok(())
     }
 
     fn error(&self, field: &'static str, value: f64, requirement: &'static str) -> BodyModelError {
-        BodyModelError {
-            region: self.region,
-            field,
-            value,
-            requirement,
-        }
+        BodyModelError { region: self.region, field, value, requirement }
     }
 }
 
@@ -505,9 +487,7 @@ impl BodyModel {
     /// The default model: ISO/TS 15066 Tables A.2 and A.3, ISO 13854 gaps and the
     /// DESIGN §4.1 bands and reaches (cell-file `body_model: iso-ts-15066`).
     pub fn iso_ts_15066() -> Self {
-        BodyModel {
-            regions: ISO_TS_15066,
-        }
+        BodyModel { regions: ISO_TS_15066 }
     }
 
     /// The limits of one region.
@@ -527,27 +507,17 @@ impl BodyModel {
     /// [`BodyModelError`], naming the region and field, when the result would hold a
     /// non-finite or non-positive value, a negative band bottom, or a band whose bottom is
     /// not below its top.
-    pub fn with_override(
-        mut self,
-        region: BodyRegion,
-        change: &RegionOverride,
-    ) -> Result<Self, BodyModelError> {
+    pub fn with_override(mut self, region: BodyRegion, change: &RegionOverride) -> Result<Self, BodyModelError> {
         let current = *self.get(region);
         let merged = RegionLimits {
             region,
-            quasi_static_force_n: change
-                .quasi_static_force_n
-                .unwrap_or(current.quasi_static_force_n),
+            quasi_static_force_n: change.quasi_static_force_n.unwrap_or(current.quasi_static_force_n),
             quasi_static_pressure_n_per_cm2: change
                 .quasi_static_pressure_n_per_cm2
                 .unwrap_or(current.quasi_static_pressure_n_per_cm2),
             transient_factor: change.transient_factor.unwrap_or(current.transient_factor),
-            spring_constant_n_per_mm: change
-                .spring_constant_n_per_mm
-                .unwrap_or(current.spring_constant_n_per_mm),
-            effective_mass_kg: change
-                .effective_mass_kg
-                .unwrap_or(current.effective_mass_kg),
+            spring_constant_n_per_mm: change.spring_constant_n_per_mm.unwrap_or(current.spring_constant_n_per_mm),
+            effective_mass_kg: change.effective_mass_kg.unwrap_or(current.effective_mass_kg),
             band_low_m: change.band_low_m.unwrap_or(current.band_low_m),
             band_high_m: change.band_high_m.unwrap_or(current.band_high_m),
             reach_m: change.reach_m.unwrap_or(current.reach_m),
@@ -629,10 +599,7 @@ mod tests {
     const EXACT: f64 = 1e-12;
 
     fn assert_close(actual: f64, expected: f64, tolerance: f64, what: &str) {
-        assert!(
-            (actual - expected).abs() <= tolerance,
-            "{what}: got {actual}, expected {expected} (± {tolerance})"
-        );
+        assert!((actual - expected).abs() <= tolerance, "{what}: got {actual}, expected {expected} (± {tolerance})");
     }
 
     #[test]
@@ -714,17 +681,10 @@ mod tests {
         let model = BodyModel::iso_ts_15066();
         for region in BodyRegion::ALL {
             let rows = locations.iter().filter(|(r, _, _)| *r == region);
-            let min_p = rows
-                .clone()
-                .map(|(_, p, _)| *p)
-                .fold(f64::INFINITY, f64::min);
+            let min_p = rows.clone().map(|(_, p, _)| *p).fold(f64::INFINITY, f64::min);
             let min_f = rows.map(|(_, _, f)| *f).fold(f64::INFINITY, f64::min);
             let limits = model.get(region);
-            assert_eq!(
-                limits.quasi_static_pressure_n_per_cm2(),
-                min_p,
-                "{region} p_s"
-            );
+            assert_eq!(limits.quasi_static_pressure_n_per_cm2(), min_p, "{region} p_s");
             assert_eq!(limits.quasi_static_force_n(), min_f, "{region} F_s");
         }
     }
@@ -749,11 +709,7 @@ mod tests {
         let model = BodyModel::iso_ts_15066();
         for (region, (force, pressure)) in BodyRegion::ALL.into_iter().zip(expected) {
             assert_eq!(model.get(region).quasi_static_force_n(), force, "{region}");
-            assert_eq!(
-                model.get(region).quasi_static_pressure_n_per_cm2(),
-                pressure,
-                "{region}"
-            );
+            assert_eq!(model.get(region).quasi_static_pressure_n_per_cm2(), pressure, "{region}");
         }
     }
 
@@ -864,13 +820,9 @@ mod tests {
     fn override_replaces_only_the_given_values() {
         // Oracle 2 of domain-facts §1.5: m_H 3.6 kg (upper arm + hand), factor 1.
         let change: RegionOverride =
-            serde_json::from_str(r#"{"effective_mass_kg": 3.6, "transient_factor": 1.0}"#)
-                .expect("a valid override");
+            serde_json::from_str(r#"{"effective_mass_kg": 3.6, "transient_factor": 1.0}"#).expect("a valid override");
         let default = BodyModel::iso_ts_15066();
-        let model = default
-            .clone()
-            .with_override(BodyRegion::Hand, &change)
-            .expect("valid values");
+        let model = default.clone().with_override(BodyRegion::Hand, &change).expect("valid values");
         let hand = model.get(BodyRegion::Hand);
         assert_eq!(hand.effective_mass_kg(), 3.6);
         assert_eq!(hand.transient_factor(), Some(1.0));
@@ -886,19 +838,14 @@ mod tests {
 
     #[test]
     fn override_null_transient_factor_forbids_transient_contact() {
-        let change: RegionOverride =
-            serde_json::from_str(r#"{"transient_factor": null}"#).expect("a valid override");
+        let change: RegionOverride = serde_json::from_str(r#"{"transient_factor": null}"#).expect("a valid override");
         assert_eq!(change.transient_factor, Some(None));
-        let model = BodyModel::iso_ts_15066()
-            .with_override(BodyRegion::Neck, &change)
-            .expect("valid values");
+        let model = BodyModel::iso_ts_15066().with_override(BodyRegion::Neck, &change).expect("valid values");
         assert_eq!(model.get(BodyRegion::Neck).transient_factor(), None);
 
         let left_out: RegionOverride = serde_json::from_str("{}").expect("an empty override");
         assert_eq!(left_out.transient_factor, None);
-        let unchanged = BodyModel::iso_ts_15066()
-            .with_override(BodyRegion::Neck, &left_out)
-            .expect("valid values");
+        let unchanged = BodyModel::iso_ts_15066().with_override(BodyRegion::Neck, &left_out).expect("valid values");
         assert_eq!(unchanged, BodyModel::iso_ts_15066());
     }
 
@@ -913,61 +860,29 @@ mod tests {
     fn override_rejects_unusable_values_naming_the_field() {
         let model = BodyModel::iso_ts_15066();
         let cases = [
+            (RegionOverride { effective_mass_kg: Some(-1.0), ..RegionOverride::default() }, "effective_mass_kg"),
             (
-                RegionOverride {
-                    effective_mass_kg: Some(-1.0),
-                    ..RegionOverride::default()
-                },
-                "effective_mass_kg",
-            ),
-            (
-                RegionOverride {
-                    quasi_static_force_n: Some(f64::NAN),
-                    ..RegionOverride::default()
-                },
+                RegionOverride { quasi_static_force_n: Some(f64::NAN), ..RegionOverride::default() },
                 "quasi_static_force_n",
             ),
             (
-                RegionOverride {
-                    spring_constant_n_per_mm: Some(0.0),
-                    ..RegionOverride::default()
-                },
+                RegionOverride { spring_constant_n_per_mm: Some(0.0), ..RegionOverride::default() },
                 "spring_constant_n_per_mm",
             ),
             (
-                RegionOverride {
-                    transient_factor: Some(Some(f64::INFINITY)),
-                    ..RegionOverride::default()
-                },
+                RegionOverride { transient_factor: Some(Some(f64::INFINITY)), ..RegionOverride::default() },
                 "transient_factor",
             ),
-            (
-                RegionOverride {
-                    band_low_m: Some(2.0),
-                    ..RegionOverride::default()
-                },
-                "band_low_m",
-            ),
-            (
-                RegionOverride {
-                    band_low_m: Some(-0.1),
-                    ..RegionOverride::default()
-                },
-                "band_low_m",
-            ),
+            (RegionOverride { band_low_m: Some(2.0), ..RegionOverride::default() }, "band_low_m"),
+            (RegionOverride { band_low_m: Some(-0.1), ..RegionOverride::default() }, "band_low_m"),
         ];
         for (change, field) in cases {
-            let error = model
-                .clone()
-                .with_override(BodyRegion::Hand, &change)
-                .expect_err("an unusable value must be refused");
+            let error =
+                model.clone().with_override(BodyRegion::Hand, &change).expect_err("an unusable value must be refused");
             assert_eq!(error.region, BodyRegion::Hand);
             assert_eq!(error.field, field);
             let message = error.to_string();
-            assert!(
-                message.contains("`hand`") && message.contains(field),
-                "{message}"
-            );
+            assert!(message.contains("`hand`") && message.contains(field), "{message}");
         }
     }
 }

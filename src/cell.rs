@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::body::{BodyModel, BodyRegion, RegionOverride};
 use crate::error::{InputError, did_you_mean};
 use crate::geometry::{FloorPoint, FloorRect, bounding_rect, polygon_defect};
-use crate::body::{BodyModel, BodyRegion, RegionOverride};
 use crate::limits::Iso13855Edition;
 
 /// The only schema version this build reads.
@@ -251,7 +251,10 @@ pub enum ComponentShape {
     Cuboid(BoxSpec),
     Cylinder(CylinderSpec),
     /// A vertical prism from the floor to `height_m` over a simple polygon.
-    Prism { polygon: Vec<FloorPoint>, height_m: f64 },
+    Prism {
+        polygon: Vec<FloorPoint>,
+        height_m: f64,
+    },
 }
 
 impl Component {
@@ -288,7 +291,9 @@ impl<'de> Deserialize<'de> for Access {
         match Repr::deserialize(d) {
             Ok(Repr::Word(w)) if w == "border" => Ok(Access::Border),
             Ok(Repr::Segments(s)) if !s.is_empty() => Ok(Access::Segments(s)),
-            _ => Err(serde::de::Error::custom("expected `border` or a non-empty list of entry segments [[x1, y1], [x2, y2]]")),
+            _ => Err(serde::de::Error::custom(
+                "expected `border` or a non-empty list of entry segments [[x1, y1], [x2, y2]]",
+            )),
         }
     }
 }
@@ -406,16 +411,24 @@ impl RiskSpec {
     /// The body model with the cell's per-region overrides applied.
     pub fn body_model(&self, path: &Path) -> Result<BodyModel, InputError> {
         if self.body_model != "iso-ts-15066" {
-            return Err(InputError::new(path, "risk.body_model", format!("unknown body model `{}`; the one available is `iso-ts-15066`", self.body_model)));
+            return Err(InputError::new(
+                path,
+                "risk.body_model",
+                format!("unknown body model `{}`; the one available is `iso-ts-15066`", self.body_model),
+            ));
         }
         let mut model = BodyModel::iso_ts_15066();
         for (id, change) in &self.body_overrides {
             let key = format!("risk.body_overrides.{id}");
             let Some(region) = BodyRegion::from_id(id) else {
-                let hint = did_you_mean(id, BodyRegion::ALL.iter().map(|r| r.id())).map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default();
+                let hint = did_you_mean(id, BodyRegion::ALL.iter().map(|r| r.id()))
+                    .map(|h| format!(" (did you mean `{h}`?)"))
+                    .unwrap_or_default();
                 return Err(InputError::new(path, key, format!("unknown body region `{id}`{hint}")));
             };
-            model = model.with_override(region, change).map_err(|e| InputError::new(path, format!("{key}.{}", e.field), e.to_string()))?;
+            model = model
+                .with_override(region, change)
+                .map_err(|e| InputError::new(path, format!("{key}.{}", e.field), e.to_string()))?;
         }
         Ok(model)
     }
@@ -704,10 +717,7 @@ impl Grid {
     }
     /// Centre of cell (ix, iy), m.
     pub fn center(&self, ix: usize, iy: usize) -> FloorPoint {
-        [
-            self.origin_m[0] + (ix as f64 + 0.5) * self.cell_m,
-            self.origin_m[1] + (iy as f64 + 0.5) * self.cell_m,
-        ]
+        [self.origin_m[0] + (ix as f64 + 0.5) * self.cell_m, self.origin_m[1] + (iy as f64 + 0.5) * self.cell_m]
     }
 }
 
@@ -762,7 +772,10 @@ impl Cell {
         }
         let v = Validator { path };
         if file.riskrl != SCHEMA_VERSION {
-            return Err(v.err("riskrl", format!("schema version {} is not supported; this riskrl reads version {SCHEMA_VERSION}", file.riskrl)));
+            return Err(v.err(
+                "riskrl",
+                format!("schema version {} is not supported; this riskrl reads version {SCHEMA_VERSION}", file.riskrl),
+            ));
         }
         let grid = v.grid(&file.grid, &file.budget)?;
         v.robot(&file.robot, &file.budget)?;
@@ -867,13 +880,22 @@ impl Validator<'_> {
             let cells = g.size_m[k] / g.cell_m;
             let rounded = cells.round();
             if (cells - rounded).abs() > 1e-6 * rounded.max(1.0) || rounded < 1.0 {
-                return Err(self.err(format!("grid.size[{k}]"), format!("{} m is not a whole number of {} m cells", g.size_m[k], g.cell_m)));
+                return Err(self.err(
+                    format!("grid.size[{k}]"),
+                    format!("{} m is not a whole number of {} m cells", g.size_m[k], g.cell_m),
+                ));
             }
             n[k] = rounded as usize;
         }
         let total = n[0].saturating_mul(n[1]);
         if total > budget.max_grid_cells {
-            return Err(self.err("grid", format!("{} × {} = {total} cells is over the budget of {} (raise `budget.max_grid_cells` if you mean it)", n[0], n[1], budget.max_grid_cells)));
+            return Err(self.err(
+                "grid",
+                format!(
+                    "{} × {} = {total} cells is over the budget of {} (raise `budget.max_grid_cells` if you mean it)",
+                    n[0], n[1], budget.max_grid_cells
+                ),
+            ));
         }
         Ok(Grid { origin_m: g.origin_m, cell_m: g.cell_m, nx: n[0], ny: n[1] })
     }
@@ -883,7 +905,13 @@ impl Validator<'_> {
             return Err(self.err("robot.surface_points", "at least one surface point is needed"));
         }
         if r.surface_points > budget.max_surface_points {
-            return Err(self.err("robot.surface_points", format!("{} is over the budget of {} (raise `budget.max_surface_points` if you mean it)", r.surface_points, budget.max_surface_points)));
+            return Err(self.err(
+                "robot.surface_points",
+                format!(
+                    "{} is over the budget of {} (raise `budget.max_surface_points` if you mean it)",
+                    r.surface_points, budget.max_surface_points
+                ),
+            ));
         }
         self.non_negative("robot.payload", r.payload_kg)?;
         if let MovingMass::Kg(kg) = r.moving_mass {
@@ -912,17 +940,31 @@ impl Validator<'_> {
             return Err(self.err("trajectory.frames", format!("at least 2 frames are needed, got {}", t.frames)));
         }
         if t.frames > budget.max_frames {
-            return Err(self.err("trajectory.frames", format!("{} frames is over the budget of {} (raise `budget.max_frames` if you mean it)", t.frames, budget.max_frames)));
+            return Err(self.err(
+                "trajectory.frames",
+                format!(
+                    "{} frames is over the budget of {} (raise `budget.max_frames` if you mean it)",
+                    t.frames, budget.max_frames
+                ),
+            ));
         }
         let wp = match (&t.csv, t.waypoints.is_empty()) {
             (Some(_), false) => return Err(self.err("trajectory", "give either `waypoints` or `csv`, not both")),
-            (None, true) => return Err(self.err("trajectory.waypoints", "no waypoints (give `waypoints` rows or a `csv` file)")),
+            (None, true) => {
+                return Err(self.err("trajectory.waypoints", "no waypoints (give `waypoints` rows or a `csv` file)"));
+            }
             (None, false) => {
                 if t.joints.is_empty() {
                     return Err(self.err("trajectory.joints", "name the joints of the waypoint columns"));
                 }
-                Waypoints { joints: t.joints.clone(), times_s: vec![], q: vec![], source: self.path.to_path_buf(), key: "trajectory.waypoints".into() }
-                    .with_rows(&t.waypoints, |i| format!("trajectory.waypoints[{i}]"))?
+                Waypoints {
+                    joints: t.joints.clone(),
+                    times_s: vec![],
+                    q: vec![],
+                    source: self.path.to_path_buf(),
+                    key: "trajectory.waypoints".into(),
+                }
+                .with_rows(&t.waypoints, |i| format!("trajectory.waypoints[{i}]"))?
             }
             (Some(csv), true) => read_trajectory_csv(csv, &t.joints, self.path)?,
         };
@@ -943,7 +985,13 @@ impl Validator<'_> {
                 (Some(b), None, None) => {
                     for k in 0..3 {
                         if b.min_m[k] >= b.max_m[k] {
-                            return Err(self.err(format!("{key}.box"), format!("min must be below max in every axis (axis {k}: {} ≥ {})", b.min_m[k], b.max_m[k])));
+                            return Err(self.err(
+                                format!("{key}.box"),
+                                format!(
+                                    "min must be below max in every axis (axis {k}: {} ≥ {})",
+                                    b.min_m[k], b.max_m[k]
+                                ),
+                            ));
                         }
                     }
                     self.non_negative(&format!("{key}.box.min[2]"), b.min_m[2])?;
@@ -964,10 +1012,18 @@ impl Validator<'_> {
                     self.positive(&format!("{key}.height"), h)?;
                     ComponentShape::Prism { polygon: poly.clone(), height_m: h }
                 }
-                _ => return Err(self.err(&key, format!("component `{}` needs exactly one shape: `box`, `cylinder` or `polygon`", c.name))),
+                _ => {
+                    return Err(self.err(
+                        &key,
+                        format!("component `{}` needs exactly one shape: `box`, `cylinder` or `polygon`", c.name),
+                    ));
+                }
             };
             if c.height_m.is_some() && !matches!(shape, ComponentShape::Prism { .. }) {
-                return Err(self.err(format!("{key}.height"), "`height` belongs to a polygon component (boxes and cylinders carry their own)"));
+                return Err(self.err(
+                    format!("{key}.height"),
+                    "`height` belongs to a polygon component (boxes and cylinders carry their own)",
+                ));
             }
             let comp = Component { name: c.name.clone(), shape };
             if !grid.rect().contains_rect(&comp.floor_rect()) {
@@ -1009,7 +1065,9 @@ impl Validator<'_> {
             if !file.humans.types.contains_key(&a.human) {
                 let hint = did_you_mean(&a.human, file.humans.types.keys().map(String::as_str))
                     .map(|h| format!(" (did you mean `{h}`?)"))
-                    .unwrap_or_else(|| format!("; defined types: {}", file.humans.types.keys().cloned().collect::<Vec<_>>().join(", ")));
+                    .unwrap_or_else(|| {
+                        format!("; defined types: {}", file.humans.types.keys().cloned().collect::<Vec<_>>().join(", "))
+                    });
                 return Err(self.err(format!("{key}.human"), format!("unknown human type `{}`{hint}", a.human)));
             }
             self.polygon_in_grid(&format!("{key}.polygon"), &a.polygon, grid)?;
@@ -1018,7 +1076,10 @@ impl Validator<'_> {
                     return Err(self.err(format!("{key}.during"), format!("the window [{a0}, {a1}] is empty")));
                 }
                 if a1 < t0 || a0 > t1 {
-                    return Err(self.err(format!("{key}.during"), format!("the window [{a0}, {a1}] s lies outside the cycle [{t0}, {t1}] s")));
+                    return Err(self.err(
+                        format!("{key}.during"),
+                        format!("the window [{a0}, {a1}] s lies outside the cycle [{t0}, {t1}] s"),
+                    ));
                 }
             }
         }
@@ -1042,7 +1103,10 @@ impl Validator<'_> {
         if let MatrixSpec::Table(t) = &r.matrix {
             for (i, row) in t.iter().enumerate() {
                 if let Some(bad) = row.iter().find(|l| **l > 5 || **l == 0) {
-                    return Err(self.err(format!("risk.matrix[{i}]"), format!("matrix entries are risk levels 1 to 5, got {bad}")));
+                    return Err(self.err(
+                        format!("risk.matrix[{i}]"),
+                        format!("matrix entries are risk levels 1 to 5, got {bad}"),
+                    ));
                 }
             }
         }
@@ -1067,12 +1131,18 @@ impl Validator<'_> {
         }
         // The curtain's minimum distance must be computable, or no curtain could ever count.
         if let Err(e) = crate::limits::iso13855_min_distance(db.response_time_s, db.resolution_m, db.iso13855) {
-            let key = if matches!(e, crate::limits::LimitsError::EditionNotImplemented { .. }) { "iso13855" } else { "resolution" };
+            let key = if matches!(e, crate::limits::LimitsError::EditionNotImplemented { .. }) {
+                "iso13855"
+            } else {
+                "resolution"
+            };
             return Err(self.err(format!("measures.detection_barrier.{key}"), e.to_string()));
         }
         let ratio = m.tcp_zone.min_speed_ratio;
         if !(ratio > 0.0 && ratio <= 1.0) {
-            return Err(self.err("measures.tcp_zone.min_speed_ratio", format!("a speed ratio lies in (0, 1], got {ratio}")));
+            return Err(
+                self.err("measures.tcp_zone.min_speed_ratio", format!("a speed ratio lies in (0, 1], got {ratio}"))
+            );
         }
         Ok(())
     }
@@ -1082,18 +1152,30 @@ impl Waypoints {
     /// Fills the table from rows `[time, q1..qn]`, checking widths and times.
     fn with_rows(mut self, rows: &[Vec<f64>], key_of: impl Fn(usize) -> String) -> Result<Waypoints, InputError> {
         if rows.len() < 2 {
-            return Err(InputError::new(&self.source, &self.key, format!("at least 2 waypoints are needed, got {}", rows.len())));
+            return Err(InputError::new(
+                &self.source,
+                &self.key,
+                format!("at least 2 waypoints are needed, got {}", rows.len()),
+            ));
         }
         let width = self.joints.len() + 1;
         for (i, row) in rows.iter().enumerate() {
             if row.len() != width {
-                return Err(InputError::new(&self.source, key_of(i), format!("has {} values, expected {width} (time and {} joints)", row.len(), self.joints.len())));
+                return Err(InputError::new(
+                    &self.source,
+                    key_of(i),
+                    format!("has {} values, expected {width} (time and {} joints)", row.len(), self.joints.len()),
+                ));
             }
             if let Some(j) = row.iter().position(|x| !x.is_finite()) {
                 return Err(InputError::new(&self.source, key_of(i), format!("value {} is NaN or infinite", j + 1)));
             }
             if i > 0 && row[0] <= rows[i - 1][0] {
-                return Err(InputError::new(&self.source, key_of(i), format!("time {} s does not increase after {} s", row[0], rows[i - 1][0])));
+                return Err(InputError::new(
+                    &self.source,
+                    key_of(i),
+                    format!("time {} s does not increase after {} s", row[0], rows[i - 1][0]),
+                ));
             }
             self.times_s.push(row[0]);
             self.q.push(row[1..].to_vec());
@@ -1104,9 +1186,8 @@ impl Waypoints {
 
 /// Reads `time,<joint>,...` rows from a CSV file (comma separated, `#` comments).
 fn read_trajectory_csv(csv: &Path, joints: &[String], cell_path: &Path) -> Result<Waypoints, InputError> {
-    let text = std::fs::read_to_string(csv).map_err(|e| {
-        InputError::new(cell_path, "trajectory.csv", format!("cannot read {}: {e}", csv.display()))
-    })?;
+    let text = std::fs::read_to_string(csv)
+        .map_err(|e| InputError::new(cell_path, "trajectory.csv", format!("cannot read {}: {e}", csv.display())))?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((_, header)) = lines.next() else {
         return Err(InputError::new(csv, "", "the trajectory CSV is empty"));
@@ -1117,7 +1198,11 @@ fn read_trajectory_csv(csv: &Path, joints: &[String], cell_path: &Path) -> Resul
     }
     let csv_joints = names[1..].to_vec();
     if !joints.is_empty() && joints != csv_joints.as_slice() {
-        return Err(InputError::new(cell_path, "trajectory.joints", format!("the joints ({}) differ from the CSV header ({})", joints.join(", "), csv_joints.join(", "))));
+        return Err(InputError::new(
+            cell_path,
+            "trajectory.joints",
+            format!("the joints ({}) differ from the CSV header ({})", joints.join(", "), csv_joints.join(", ")),
+        ));
     }
     let mut rows = Vec::new();
     let mut line_numbers = Vec::new();
@@ -1125,15 +1210,25 @@ fn read_trajectory_csv(csv: &Path, joints: &[String], cell_path: &Path) -> Resul
         let mut row = Vec::with_capacity(names.len());
         for (c, field) in line.split(',').enumerate() {
             let x: f64 = field.trim().parse().map_err(|_| {
-                InputError::new(csv, format!("line {}", n + 1), format!("column {} `{}` is not a number", c + 1, field.trim()))
+                InputError::new(
+                    csv,
+                    format!("line {}", n + 1),
+                    format!("column {} `{}` is not a number", c + 1, field.trim()),
+                )
             })?;
             row.push(x);
         }
         rows.push(row);
         line_numbers.push(n + 1);
     }
-    Waypoints { joints: csv_joints, times_s: vec![], q: vec![], source: csv.to_path_buf(), key: "trajectory.csv".into() }
-        .with_rows(&rows, |i| line_numbers.get(i).map(|n| format!("line {n}")).unwrap_or_default())
+    Waypoints {
+        joints: csv_joints,
+        times_s: vec![],
+        q: vec![],
+        source: csv.to_path_buf(),
+        key: "trajectory.csv".into(),
+    }
+    .with_rows(&rows, |i| line_numbers.get(i).map(|n| format!("line {n}")).unwrap_or_default())
 }
 
 #[cfg(test)]

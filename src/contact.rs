@@ -49,9 +49,13 @@ impl FixedSurfaces {
     pub fn add_component(&mut self, c: &Component) {
         let (pose, shape) = match &c.shape {
             ComponentShape::Cuboid(b) => {
-                let half = Vector3::new(b.max_m[0] - b.min_m[0], b.max_m[1] - b.min_m[1], b.max_m[2] - b.min_m[2]) / 2.0;
+                let half =
+                    Vector3::new(b.max_m[0] - b.min_m[0], b.max_m[1] - b.min_m[1], b.max_m[2] - b.min_m[2]) / 2.0;
                 let centre = Vector3::new(b.min_m[0], b.min_m[1], b.min_m[2]) + half;
-                (Isometry3::from_parts(Translation3::from(centre), UnitQuaternion::identity()), SharedShape::new(Cuboid::new(half)))
+                (
+                    Isometry3::from_parts(Translation3::from(centre), UnitQuaternion::identity()),
+                    SharedShape::new(Cuboid::new(half)),
+                )
             }
             ComponentShape::Cylinder(cy) => {
                 // parry's cylinder axis is y: turn it upright.
@@ -77,9 +81,14 @@ impl FixedSurfaces {
             }
             let yaw = along.y.atan2(along.x);
             let centre = (a + b) / 2.0 + Vector3::new(0.0, 0.0, height_m / 2.0);
-            let pose = Isometry3::from_parts(Translation3::from(centre), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
+            let pose =
+                Isometry3::from_parts(Translation3::from(centre), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
             let half = Vector3::new(len / 2.0, thickness_m / 2.0, height_m / 2.0);
-            self.surfaces.push(FixedSurface { name: name.to_string(), pose, shape: SharedShape::new(Cuboid::new(half)) });
+            self.surfaces.push(FixedSurface {
+                name: name.to_string(),
+                pose,
+                shape: SharedShape::new(Cuboid::new(half)),
+            });
         }
     }
 
@@ -88,7 +97,13 @@ impl FixedSurfaces {
     /// component: a layout error) gets the distance to where the ray leaves it, so such
     /// contacts lean towards clamping, the conservative side.
     /// Surfaces before index `first` are skipped.
-    pub fn nearest_ahead(&self, first: usize, origin: &Point3<f64>, direction: &Vector3<f64>, max_m: f64) -> Option<SurfaceHit> {
+    pub fn nearest_ahead(
+        &self,
+        first: usize,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_m: f64,
+    ) -> Option<SurfaceHit> {
         let ray = Ray::new(*origin, *direction);
         let mut best: Option<SurfaceHit> = None;
         for (i, s) in self.surfaces.iter().enumerate().skip(first) {
@@ -140,9 +155,21 @@ mod tests {
     #[test]
     fn rays_find_boxes_cylinders_prisms_and_walls() {
         let comps = vec![
-            Component { name: "table".into(), shape: ComponentShape::Cuboid(BoxSpec { min_m: [0.0, 0.0, 0.0], max_m: [1.0, 1.0, 0.8] }) },
-            Component { name: "pillar".into(), shape: ComponentShape::Cylinder(CylinderSpec { center_m: [3.0, 0.0], radius_m: 0.2, height_m: 2.0 }) },
-            Component { name: "l".into(), shape: ComponentShape::Prism { polygon: vec![[5.0, 0.0], [7.0, 0.0], [7.0, 1.0], [6.0, 1.0], [6.0, 2.0], [5.0, 2.0]], height_m: 1.0 } },
+            Component {
+                name: "table".into(),
+                shape: ComponentShape::Cuboid(BoxSpec { min_m: [0.0, 0.0, 0.0], max_m: [1.0, 1.0, 0.8] }),
+            },
+            Component {
+                name: "pillar".into(),
+                shape: ComponentShape::Cylinder(CylinderSpec { center_m: [3.0, 0.0], radius_m: 0.2, height_m: 2.0 }),
+            },
+            Component {
+                name: "l".into(),
+                shape: ComponentShape::Prism {
+                    polygon: vec![[5.0, 0.0], [7.0, 0.0], [7.0, 1.0], [6.0, 1.0], [6.0, 2.0], [5.0, 2.0]],
+                    height_m: 1.0,
+                },
+            },
         ];
         let mut s = FixedSurfaces::from_components(&comps);
         let down = -Vector3::z();

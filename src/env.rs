@@ -11,7 +11,10 @@ use rayon::prelude::*;
 use crate::cell::{Cell, Grid};
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
-use crate::measures::{Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures, apply_measures_cached, barrier_cells, validate_measure};
+use crate::measures::{
+    Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures,
+    apply_measures_cached, barrier_cells, validate_measure,
+};
 use crate::risk::{FloorCache, RiskModel};
 use crate::robot::Robot;
 use crate::scene::Scene;
@@ -39,7 +42,8 @@ pub enum ActionType {
 }
 
 impl ActionType {
-    pub const ALL: [ActionType; 5] = [ActionType::Fence, ActionType::Curtain, ActionType::Zone, ActionType::Point, ActionType::End];
+    pub const ALL: [ActionType; 5] =
+        [ActionType::Fence, ActionType::Curtain, ActionType::Zone, ActionType::Point, ActionType::End];
 }
 
 /// One action: a type and three parameters in [-1, 1] (clipped here, at the boundary).
@@ -253,7 +257,18 @@ impl Env {
         let figures = spec.baseline.clone();
         let tokens = Vec::with_capacity(spec.max_actions());
         let fence_cells = BitGrid::for_grid(&spec.cell.grid);
-        Env { spec, measures: Vec::new(), open: None, tokens, applied, figures, fence_cells, curtain_cells: Vec::new(), rejections: Rejections::default(), floor_cache: FloorCache::default() }
+        Env {
+            spec,
+            measures: Vec::new(),
+            open: None,
+            tokens,
+            applied,
+            figures,
+            fence_cells,
+            curtain_cells: Vec::new(),
+            rejections: Rejections::default(),
+            floor_cache: FloorCache::default(),
+        }
     }
 
     /// Back to the cell without measures (keeps the rejection counters).
@@ -301,7 +316,8 @@ impl Env {
     /// nothing is incomplete.
     pub fn mask(&self) -> [bool; 5] {
         let complete = self.open_is_complete();
-        let zones = self.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count() + matches!(self.open, Some(Open::Zone { .. })) as usize;
+        let zones = self.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count()
+            + matches!(self.open, Some(Open::Zone { .. })) as usize;
         let zones_left = zones < self.spec.cell.file.measures.tcp_zone.max_zones;
         [complete, complete, complete && zones_left, self.open.is_some() && !self.open_is_full(), complete]
     }
@@ -322,16 +338,16 @@ impl Env {
         }
         let mut outcome = Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false };
         match kind {
-            ActionType::Point => {
-                match &mut self.open {
-                    Some(Open::Fence(points)) | Some(Open::Curtain { points, .. }) => points.push(spec.floor_point(action.p)),
-                    Some(Open::Zone { second, window, .. }) => match second {
-                        None => *second = Some(spec.space_point(action.p)),
-                        Some(_) => *window = Some(spec.window(action.p)),
-                    },
-                    None => {}
+            ActionType::Point => match &mut self.open {
+                Some(Open::Fence(points)) | Some(Open::Curtain { points, .. }) => {
+                    points.push(spec.floor_point(action.p))
                 }
-            }
+                Some(Open::Zone { second, window, .. }) => match second {
+                    None => *second = Some(spec.space_point(action.p)),
+                    Some(_) => *window = Some(spec.window(action.p)),
+                },
+                None => {}
+            },
             ActionType::End | ActionType::Fence | ActionType::Curtain | ActionType::Zone => {
                 if let Some(open) = self.open.take() {
                     self.complete(open, &mut outcome);
@@ -339,7 +355,9 @@ impl Env {
                 self.open = match kind {
                     ActionType::Fence => Some(Open::Fence(vec![spec.floor_point(action.p)])),
                     ActionType::Curtain => Some(Open::Curtain { window: spec.window(action.p), points: Vec::new() }),
-                    ActionType::Zone => Some(Open::Zone { first: spec.space_point(action.p), second: None, window: None }),
+                    ActionType::Zone => {
+                        Some(Open::Zone { first: spec.space_point(action.p), second: None, window: None })
+                    }
                     _ => None,
                 };
                 if kind == ActionType::End {
@@ -361,7 +379,9 @@ impl Env {
         let spec = self.spec.clone();
         let measure = match open {
             Open::Fence(points) => Measure::PhysicalBarrier(PhysicalBarrier { points }),
-            Open::Curtain { window, points } => Measure::DetectionBarrier(DetectionBarrier { points, active_s: window }),
+            Open::Curtain { window, points } => {
+                Measure::DetectionBarrier(DetectionBarrier { points, active_s: window })
+            }
             Open::Zone { first, second, window } => {
                 let second = second.unwrap_or(first);
                 let lo = [first[0].min(second[0]), first[1].min(second[1]), first[2].min(second[2])];
@@ -380,7 +400,8 @@ impl Env {
         let mut trial = self.measures.clone();
         trial.push(measure);
         let hints: Vec<f64> = self.applied.zones.iter().map(|z| z.speed_ratio).collect();
-        let applied = apply_measures_cached(&spec.cell, &spec.scene, &spec.model, &trial, &mut self.floor_cache, &hints);
+        let applied =
+            apply_measures_cached(&spec.cell, &spec.scene, &spec.model, &trial, &mut self.floor_cache, &hints);
         let new = trial.len() - 1;
         if applied.barrier_hits.iter().any(|h| h.measure == new) {
             return reject(self, outcome, |r| &mut r.barrier_hit);
@@ -399,7 +420,11 @@ impl Env {
         }
         let grid = &spec.cell.grid;
         match &trial[new] {
-            Measure::PhysicalBarrier(b) => self.fence_cells.union_with(&barrier_cells(grid, &b.points, spec.cell.file.measures.physical_barrier.thickness_m)),
+            Measure::PhysicalBarrier(b) => self.fence_cells.union_with(&barrier_cells(
+                grid,
+                &b.points,
+                spec.cell.file.measures.physical_barrier.thickness_m,
+            )),
             Measure::DetectionBarrier(b) => {
                 let mut bits = BitGrid::for_grid(grid);
                 for w in b.points.windows(2) {
@@ -462,7 +487,8 @@ impl Env {
             let mut k = 0;
             for m in &self.measures {
                 if let Measure::TcpZone(z) = m {
-                    let active = z.active_s.is_none_or(|[a0, a1]| spec.scene.times_s[t] >= a0 && spec.scene.times_s[t] <= a1);
+                    let active =
+                        z.active_s.is_none_or(|[a0, a1]| spec.scene.times_s[t] >= a0 && spec.scene.times_s[t] <= a1);
                     if active && 3 + 6 * k + 6 <= width {
                         let o = &mut row[3 + 6 * k..3 + 6 * k + 6];
                         o[0] = norm(z.min_m[0], g.origin_m[0], sx);

@@ -118,10 +118,13 @@ pub fn polygon_defect(poly: &[FloorPoint]) -> Option<String> {
 /// Signed area (counter-clockwise positive), m².
 pub fn polygon_area(poly: &[FloorPoint]) -> f64 {
     let n = poly.len();
-    (0..n).map(|i| {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        a[0] * b[1] - b[0] * a[1]
-    }).sum::<f64>() / 2.0
+    (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
 }
 
 /// Distance from `p` to the segment a–b, metres.

@@ -57,17 +57,21 @@ impl BitGrid {
     /// Iterates over the set cells as (ix, iy).
     pub fn iter_set(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
         let nx = self.nx;
-        self.words.iter().enumerate().flat_map(move |(w, &bits)| {
-            let mut b = bits;
-            std::iter::from_fn(move || {
-                if b == 0 {
-                    return None;
-                }
-                let t = b.trailing_zeros() as usize;
-                b &= b - 1;
-                Some(w * 64 + t)
+        self.words
+            .iter()
+            .enumerate()
+            .flat_map(move |(w, &bits)| {
+                let mut b = bits;
+                std::iter::from_fn(move || {
+                    if b == 0 {
+                        return None;
+                    }
+                    let t = b.trailing_zeros() as usize;
+                    b &= b - 1;
+                    Some(w * 64 + t)
+                })
             })
-        }).map(move |i| (i % nx, i / nx))
+            .map(move |i| (i % nx, i / nx))
     }
 }
 
@@ -107,7 +111,8 @@ pub fn rasterize_component(grid: &Grid, c: &Component, out: &mut BitGrid) {
                 }
                 ComponentShape::Prism { polygon, .. } => {
                     point_in_polygon(p, polygon)
-                        || (0..polygon.len()).any(|k| segment_touches_cell(grid, ix, iy, polygon[k], polygon[(k + 1) % polygon.len()]))
+                        || (0..polygon.len())
+                            .any(|k| segment_touches_cell(grid, ix, iy, polygon[k], polygon[(k + 1) % polygon.len()]))
                 }
             };
             if touched {
@@ -172,7 +177,10 @@ mod tests {
 
     #[test]
     fn box_on_cell_boundaries_claims_exactly_its_cells() {
-        let c = Component { name: "t".into(), shape: ComponentShape::Cuboid(BoxSpec { min_m: [0.2, 0.2, 0.0], max_m: [0.5, 0.4, 1.0] }) };
+        let c = Component {
+            name: "t".into(),
+            shape: ComponentShape::Cuboid(BoxSpec { min_m: [0.2, 0.2, 0.0], max_m: [0.5, 0.4, 1.0] }),
+        };
         let mut g = BitGrid::for_grid(&grid());
         rasterize_component(&grid(), &c, &mut g);
         assert_eq!(g.count(), 3 * 2);
@@ -181,7 +189,10 @@ mod tests {
 
     #[test]
     fn cylinder_and_polygon_areas_are_plausible() {
-        let c = Component { name: "p".into(), shape: ComponentShape::Cylinder(CylinderSpec { center_m: [0.5, 0.5], radius_m: 0.2, height_m: 1.0 }) };
+        let c = Component {
+            name: "p".into(),
+            shape: ComponentShape::Cylinder(CylinderSpec { center_m: [0.5, 0.5], radius_m: 0.2, height_m: 1.0 }),
+        };
         let mut g = BitGrid::for_grid(&grid());
         rasterize_component(&grid(), &c, &mut g);
         // π·0.2² = 0.126 m² = 12.6 cells; the conservative cover adds the rim.
@@ -308,7 +319,10 @@ mod distance_tests {
         squared_distance_transform(&g, &mut out, &mut DistanceScratch::default());
         for y in 0..9 {
             for x in 0..13 {
-                let want = g.iter_set().map(|(sx, sy)| (sx as f64 - x as f64).powi(2) + (sy as f64 - y as f64).powi(2)).fold(f64::INFINITY, f64::min);
+                let want = g
+                    .iter_set()
+                    .map(|(sx, sy)| (sx as f64 - x as f64).powi(2) + (sy as f64 - y as f64).powi(2))
+                    .fold(f64::INFINITY, f64::min);
                 assert_eq!(out[y * 13 + x], want, "({x},{y})");
             }
         }
@@ -330,7 +344,9 @@ pub fn rasterize_segment_supercover(grid: &Grid, a: FloorPoint, b: FloorPoint, o
         }
     };
     // A point on the far edge of the grid belongs to the last cell.
-    let cell_index = |v: f64, n: usize| -> i64 { if v >= n as f64 && v <= n as f64 + 1e-9 { n as i64 - 1 } else { v.floor() as i64 } };
+    let cell_index = |v: f64, n: usize| -> i64 {
+        if v >= n as f64 && v <= n as f64 + 1e-9 { n as i64 - 1 } else { v.floor() as i64 }
+    };
     let (mut x, mut y) = (cell_index(pa[0], grid.nx), cell_index(pa[1], grid.ny));
     let (xe, ye) = (cell_index(pb[0], grid.nx), cell_index(pb[1], grid.ny));
     let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
@@ -383,7 +399,8 @@ mod supercover_tests {
         let cells: Vec<_> = shallow.iter_set().collect();
         // 4-connected: consecutive cells along x differ by one step.
         for &(x, y) in &cells {
-            let n = cells.iter().filter(|&&(a, b)| (a as i64 - x as i64).abs() + (b as i64 - y as i64).abs() == 1).count();
+            let n =
+                cells.iter().filter(|&&(a, b)| (a as i64 - x as i64).abs() + (b as i64 - y as i64).abs() == 1).count();
             assert!(n >= 1, "isolated cell ({x},{y}) in {cells:?}");
         }
         assert!(shallow.get(0, 0) && shallow.get(4, 2));

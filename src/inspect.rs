@@ -70,7 +70,10 @@ pub fn inspect(cell: &Cell, scene: &Scene) -> Inspection {
     for (c, peak) in scene.peak_joint_speeds().into_iter().enumerate() {
         let j = &robot.joints[scene.joint_map.columns[c]];
         if let Some(limit) = j.velocity_limit.filter(|l| peak > *l) {
-            warnings.push(format!("joint `{}` reaches {peak:.3} rad/s, over its URDF velocity limit of {limit} rad/s", j.name));
+            warnings.push(format!(
+                "joint `{}` reaches {peak:.3} rad/s, over its URDF velocity limit of {limit} rad/s",
+                j.name
+            ));
         }
     }
     Inspection {
@@ -129,16 +132,37 @@ pub fn render_tables(cell: &Cell, scene: &Scene, report: &Inspection) -> String 
             j.limits.map(|(lo, hi)| format!("[{lo:.4}, {hi:.4}]")).unwrap_or_else(|| "none".into()),
             j.velocity_limit.map(|v| format!("{v:.3}")).unwrap_or_else(|| "none".into()),
             peak.map(|p| format!("{p:.3}{}", if over { "  OVER LIMIT" } else { "" })).unwrap_or_else(|| "-".into()),
-            if column.is_some() { "trajectory".into() } else if j.mimic.is_some() { "mimic".into() } else { format!("held at {}", scene.joint_map.held[robot.joint_index(&j.name).unwrap_or(0)]) },
+            if column.is_some() {
+                "trajectory".into()
+            } else if j.mimic.is_some() {
+                "mimic".into()
+            } else {
+                format!("held at {}", scene.joint_map.held[robot.joint_index(&j.name).unwrap_or(0)])
+            },
         ]);
     }
     out.push_str(&format!("{t}\n"));
 
     let mut t = table(&["Trajectory", ""]);
-    let (peak_i, peak_v) = report.frames.iter().enumerate().map(|(i, f)| (i, f.tcp_speed)).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let (peak_i, peak_v) = report
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| (i, f.tcp_speed))
+        .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
     let max_stop = report.frames.iter().map(|f| f.stop_time).fold(0.0, f64::max);
-    t.add_row(vec!["duration".to_string(), format!("{:.3} s ({})", scene.path.duration_s(), if scene.cycle { "cycle: last waypoint = first" } else { "open path" })]);
-    t.add_row(vec!["waypoints / interpolation".to_string(), format!("{} / {:?}", cell.waypoints.times_s.len(), cell.file.trajectory.interpolation).to_lowercase()]);
+    t.add_row(vec![
+        "duration".to_string(),
+        format!(
+            "{:.3} s ({})",
+            scene.path.duration_s(),
+            if scene.cycle { "cycle: last waypoint = first" } else { "open path" }
+        ),
+    ]);
+    t.add_row(vec![
+        "waypoints / interpolation".to_string(),
+        format!("{} / {:?}", cell.waypoints.times_s.len(), cell.file.trajectory.interpolation).to_lowercase(),
+    ]);
     t.add_row(vec!["frames".to_string(), format!("{} every {:.4} s", scene.frames(), scene.frame_dt_s)]);
     t.add_row(vec!["peak TCP speed".to_string(), format!("{peak_v:.3} m/s at t = {:.3} s", report.frames[peak_i].t)]);
     t.add_row(vec!["longest stop time T_s".to_string(), format!("{max_stop:.3} s")]);
@@ -148,11 +172,20 @@ pub fn render_tables(cell: &Cell, scene: &Scene, report: &Inspection) -> String 
     let mut t = table(&["Grid", ""]);
     t.add_row(vec!["cells".to_string(), format!("{} × {} of {} m", g.nx, g.ny, g.cell_m)]);
     let r = g.rect();
-    t.add_row(vec!["extent".to_string(), format!("x {:.3} … {:.3} m, y {:.3} … {:.3} m", r.min[0], r.max[0], r.min[1], r.max[1])]);
-    t.add_row(vec!["components (WC)".to_string(), format!("{} covering {} cells", cell.components.len(), scene.wc.count())]);
+    t.add_row(vec![
+        "extent".to_string(),
+        format!("x {:.3} … {:.3} m, y {:.3} … {:.3} m", r.min[0], r.max[0], r.min[1], r.max[1]),
+    ]);
+    t.add_row(vec![
+        "components (WC)".to_string(),
+        format!("{} covering {} cells", cell.components.len(), scene.wc.count()),
+    ]);
     let mut swept = BitGrid::for_grid(g);
     scene.sro.iter().for_each(|s| swept.union_with(s));
-    t.add_row(vec!["robot sweep (SRO over the cycle)".to_string(), format!("{} cells, {:.2} m²", swept.count(), swept.count() as f64 * g.cell_m * g.cell_m)]);
+    t.add_row(vec![
+        "robot sweep (SRO over the cycle)".to_string(),
+        format!("{} cells, {:.2} m²", swept.count(), swept.count() as f64 * g.cell_m * g.cell_m),
+    ]);
     out.push_str(&format!("{t}\n"));
 
     let mut t = table(&["Area", "person", "aware", "exposure", "occupied", "floor (m²)"]);
@@ -172,7 +205,14 @@ pub fn render_tables(cell: &Cell, scene: &Scene, report: &Inspection) -> String 
     for m in &cell.file.mandatory_access {
         let mut cells = BitGrid::for_grid(g);
         rasterize_polygon_centers(g, &m.polygon, &mut cells);
-        t.add_row(vec![m.name.clone(), "must stay reachable".into(), "-".into(), "-".into(), "every frame".into(), format!("{:.2}", cells.count() as f64 * g.cell_m * g.cell_m)]);
+        t.add_row(vec![
+            m.name.clone(),
+            "must stay reachable".into(),
+            "-".into(),
+            "-".into(),
+            "every frame".into(),
+            format!("{:.2}", cells.count() as f64 * g.cell_m * g.cell_m),
+        ]);
     }
     out.push_str(&format!("{t}\n"));
     for w in &report.warnings {

@@ -113,8 +113,7 @@ impl PermissibleSpeed {
     /// rates as the highest severity.
     pub fn speed_ratio(&self, contact: ContactType, contact_speed_mps: f64) -> Option<f64> {
         // v_perm > 0 always: permissible_speed divides positive limits by a finite root.
-        self.for_contact(contact)
-            .map(|permissible_mps| contact_speed_mps / permissible_mps)
+        self.for_contact(contact).map(|permissible_mps| contact_speed_mps / permissible_mps)
     }
 }
 
@@ -149,18 +148,10 @@ pub fn permissible_speed(
         });
     }
     let spring_constant_n_per_m = limits.spring_constant_n_per_mm() * N_PER_M_PER_N_PER_MM;
-    let transient = limits
-        .transient_force_n()
-        .zip(limits.transient_pressure_n_per_cm2())
-        .map(|(force_n, pressure_n_per_cm2)| {
+    let transient =
+        limits.transient_force_n().zip(limits.transient_pressure_n_per_cm2()).map(|(force_n, pressure_n_per_cm2)| {
             let reduced_mass = reduced_mass_kg(limits.effective_mass_kg(), effective_robot_mass_kg);
-            limited_speed(
-                force_n,
-                pressure_n_per_cm2,
-                contact_area_m2,
-                reduced_mass,
-                spring_constant_n_per_m,
-            )
+            limited_speed(force_n, pressure_n_per_cm2, contact_area_m2, reduced_mass, spring_constant_n_per_m)
         });
     let quasi_static = limited_speed(
         limits.quasi_static_force_n(),
@@ -202,15 +193,9 @@ fn limited_speed(
     let pressure_force_n = pressure_n_per_cm2 * PA_PER_N_PER_CM2 * contact_area_m2;
     let root = (reduced_mass_kg * spring_constant_n_per_m).sqrt();
     if force_n <= pressure_force_n {
-        LimitedSpeed {
-            speed_mps: force_n / root,
-            governed_by: Governing::Force,
-        }
+        LimitedSpeed { speed_mps: force_n / root, governed_by: Governing::Force }
     } else {
-        LimitedSpeed {
-            speed_mps: pressure_force_n / root,
-            governed_by: Governing::Pressure,
-        }
+        LimitedSpeed { speed_mps: pressure_force_n / root, governed_by: Governing::Pressure }
     }
 }
 
@@ -250,9 +235,7 @@ impl FromStr for Iso13855Edition {
         match text.trim() {
             "2010" => Ok(Iso13855Edition::E2010),
             "2024" => Ok(Iso13855Edition::E2024),
-            other => Err(LimitsError::UnknownEdition {
-                given: other.to_string(),
-            }),
+            other => Err(LimitsError::UnknownEdition { given: other.to_string() }),
         }
     }
 }
@@ -310,44 +293,28 @@ pub fn iso13855_min_distance(
     if edition == Iso13855Edition::E2024 {
         return Err(LimitsError::EditionNotImplemented { edition });
     }
-    let (k_mps, c_m, min_distance_m) =
-        if resolution_m <= HAND_RULE_MAX_RESOLUTION_M + LENGTH_TOLERANCE_M {
-            hand_detection_distance(stop_time_s, resolution_m)
-        } else if resolution_m <= ARM_RULE_MAX_RESOLUTION_M + LENGTH_TOLERANCE_M {
-            let s = WALKING_APPROACH_SPEED_MPS * stop_time_s + ARM_INTRUSION_M;
-            (WALKING_APPROACH_SPEED_MPS, ARM_INTRUSION_M, s)
-        } else {
-            return Err(LimitsError::ResolutionTooCoarse { resolution_m });
-        };
-    Ok(MinimumDistance {
-        edition,
-        k_mps,
-        c_m,
-        min_distance_m,
-    })
+    let (k_mps, c_m, min_distance_m) = if resolution_m <= HAND_RULE_MAX_RESOLUTION_M + LENGTH_TOLERANCE_M {
+        hand_detection_distance(stop_time_s, resolution_m)
+    } else if resolution_m <= ARM_RULE_MAX_RESOLUTION_M + LENGTH_TOLERANCE_M {
+        let s = WALKING_APPROACH_SPEED_MPS * stop_time_s + ARM_INTRUSION_M;
+        (WALKING_APPROACH_SPEED_MPS, ARM_INTRUSION_M, s)
+    } else {
+        return Err(LimitsError::ResolutionTooCoarse { resolution_m });
+    };
+    Ok(MinimumDistance { edition, k_mps, c_m, min_distance_m })
 }
 
 /// ISO 13855:2010 for d ≤ 40 mm: (K, C, S) in SI units. The two-step K rule is the one the
 /// Rockwell 450L and SICK manuals spell out (domain-facts §2.1); "C not less than 0" keeps
 /// curtains finer than 14 mm from getting a negative intrusion distance.
 fn hand_detection_distance(stop_time_s: f64, resolution_m: f64) -> (f64, f64, f64) {
-    let c_m = (HAND_RULE_INTRUSION_PER_RESOLUTION
-        * (resolution_m - HAND_RULE_ZERO_INTRUSION_RESOLUTION_M))
-        .max(0.0);
+    let c_m = (HAND_RULE_INTRUSION_PER_RESOLUTION * (resolution_m - HAND_RULE_ZERO_INTRUSION_RESOLUTION_M)).max(0.0);
     let s_hand = HAND_APPROACH_SPEED_MPS * stop_time_s + c_m;
     if s_hand <= HAND_SPEED_LIMIT_DISTANCE_M + LENGTH_TOLERANCE_M {
-        (
-            HAND_APPROACH_SPEED_MPS,
-            c_m,
-            s_hand.max(MIN_DISTANCE_FLOOR_M),
-        )
+        (HAND_APPROACH_SPEED_MPS, c_m, s_hand.max(MIN_DISTANCE_FLOOR_M))
     } else {
         let s_walking = WALKING_APPROACH_SPEED_MPS * stop_time_s + c_m;
-        (
-            WALKING_APPROACH_SPEED_MPS,
-            c_m,
-            s_walking.max(HAND_SPEED_LIMIT_DISTANCE_M),
-        )
+        (WALKING_APPROACH_SPEED_MPS, c_m, s_walking.max(HAND_SPEED_LIMIT_DISTANCE_M))
     }
 }
 
@@ -383,11 +350,9 @@ pub enum LimitsError {
 impl fmt::Display for LimitsError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            LimitsError::InvalidQuantity {
-                quantity,
-                value,
-                requirement,
-            } => write!(f, "{quantity} is {value}, but it must be {requirement}"),
+            LimitsError::InvalidQuantity { quantity, value, requirement } => {
+                write!(f, "{quantity} is {value}, but it must be {requirement}")
+            }
             LimitsError::ResolutionTooCoarse { resolution_m } => write!(
                 f,
                 "a detection capability (resolution) of {} mm is coarser than 70 mm; the ISO \
@@ -427,10 +392,7 @@ mod tests {
     const ONE_CM2_IN_M2: f64 = 1.0e-4;
 
     fn assert_close(actual: f64, expected: f64, tolerance: f64, what: &str) {
-        assert!(
-            (actual - expected).abs() <= tolerance,
-            "{what}: got {actual}, expected {expected} (± {tolerance})"
-        );
+        assert!((actual - expected).abs() <= tolerance, "{what}: got {actual}, expected {expected} (± {tolerance})");
     }
 
     fn hand() -> RegionLimits {
@@ -450,17 +412,9 @@ mod tests {
     fn effective_mass_is_half_the_moving_mass_plus_payload() {
         assert_eq!(effective_robot_mass_kg(33.5, 0.0), Ok(16.75));
         assert_eq!(effective_robot_mass_kg(20.0, 2.0), Ok(12.0));
-        assert_close(
-            ur5e_effective_mass_kg(),
-            13.2949 / 2.0 + 1.0,
-            EXACT,
-            "UR5e m_R",
-        );
+        assert_close(ur5e_effective_mass_kg(), 13.2949 / 2.0 + 1.0, EXACT, "UR5e m_R");
         for (moving, payload) in [(0.0, 1.0), (-1.0, 0.0), (f64::NAN, 0.0), (10.0, -0.5)] {
-            assert!(
-                effective_robot_mass_kg(moving, payload).is_err(),
-                "M {moving}, m_L {payload}"
-            );
+            assert!(effective_robot_mass_kg(moving, payload).is_err(), "M {moving}, m_L {payload}");
         }
     }
 
@@ -470,18 +424,8 @@ mod tests {
         // μ = m_R: 140 / √(16.75 · 75 000) = 0.125 m/s, published as 0.13 m/s.
         let m_r = effective_robot_mass_kg(33.5, 0.0).expect("valid masses");
         let speed = permissible_speed(&hand(), m_r, ONE_CM2_IN_M2).expect("valid inputs");
-        assert_close(
-            speed.quasi_static_mps,
-            0.125,
-            PUBLISHED,
-            "UR10e quasi-static",
-        );
-        assert_close(
-            speed.quasi_static_mps,
-            140.0 / (16.75_f64 * 75_000.0).sqrt(),
-            EXACT,
-            "UR10e quasi-static, exact",
-        );
+        assert_close(speed.quasi_static_mps, 0.125, PUBLISHED, "UR10e quasi-static");
+        assert_close(speed.quasi_static_mps, 140.0 / (16.75_f64 * 75_000.0).sqrt(), EXACT, "UR10e quasi-static, exact");
         assert_eq!(speed.quasi_static_governed_by, Governing::Force);
         // The exact value is 0.12491 m/s: the paper's two-digit "0.13" is 0.125 rounded
         // again, so it is the 3-digit 0.125 of domain-facts that is pinned above.
@@ -494,14 +438,10 @@ mod tests {
         let model = BodyModel::iso_ts_15066()
             .with_override(
                 BodyRegion::Hand,
-                &RegionOverride {
-                    transient_factor: Some(Some(1.0)),
-                    ..RegionOverride::default()
-                },
+                &RegionOverride { transient_factor: Some(Some(1.0)), ..RegionOverride::default() },
             )
             .expect("valid override");
-        let speed = permissible_speed(model.get(BodyRegion::Hand), 16.75, ONE_CM2_IN_M2)
-            .expect("valid inputs");
+        let speed = permissible_speed(model.get(BodyRegion::Hand), 16.75, ONE_CM2_IN_M2).expect("valid inputs");
         let transient = speed.transient_mps.expect("hand transient is permissible");
         assert_close(transient, 0.672, PUBLISHED, "UR10e hand, recoil");
     }
@@ -517,21 +457,13 @@ mod tests {
             quasi_static_force_n: Some(140.0),
             ..RegionOverride::default()
         };
-        let model = BodyModel::iso_ts_15066()
-            .with_override(BodyRegion::Hand, &change)
-            .expect("valid override");
+        let model = BodyModel::iso_ts_15066().with_override(BodyRegion::Hand, &change).expect("valid override");
         let m_r = ur5e_effective_mass_kg();
         assert_close(reduced_mass_kg(3.6, m_r), 2.448, PUBLISHED, "Oracle 2 μ");
-        let speed = permissible_speed(model.get(BodyRegion::Hand), m_r, ONE_CM2_IN_M2)
-            .expect("valid inputs");
+        let speed = permissible_speed(model.get(BodyRegion::Hand), m_r, ONE_CM2_IN_M2).expect("valid inputs");
         let transient = speed.transient_mps.expect("permissible");
         assert_close(transient, 0.327, PUBLISHED, "Oracle 2 v_max");
-        assert_close(
-            transient,
-            140.0 / (reduced_mass_kg(3.6, m_r) * 75_000.0).sqrt(),
-            EXACT,
-            "Oracle 2 v_max, exact",
-        );
+        assert_close(transient, 140.0 / (reduced_mass_kg(3.6, m_r) * 75_000.0).sqrt(), EXACT, "Oracle 2 v_max, exact");
         // 190 N/cm² × 1 cm² = 190 N > 140 N: pressure does not govern.
         assert_eq!(speed.transient_governed_by, Some(Governing::Force));
     }
@@ -545,25 +477,10 @@ mod tests {
         let speed = permissible_speed(&hand(), m_r, ONE_CM2_IN_M2).expect("valid inputs");
         let transient = speed.transient_mps.expect("permissible");
         assert_close(transient, 1.371, PUBLISHED, "UR5e hand transient");
-        assert_close(
-            speed.quasi_static_mps,
-            0.185,
-            PUBLISHED,
-            "UR5e hand quasi-static",
-        );
+        assert_close(speed.quasi_static_mps, 0.185, PUBLISHED, "UR5e hand quasi-static");
         let mu = 0.6 * m_r / (0.6 + m_r);
-        assert_close(
-            transient,
-            280.0 / (mu * 75_000.0).sqrt(),
-            EXACT,
-            "transient exact",
-        );
-        assert_close(
-            speed.quasi_static_mps,
-            140.0 / (m_r * 75_000.0).sqrt(),
-            EXACT,
-            "quasi-static exact",
-        );
+        assert_close(transient, 280.0 / (mu * 75_000.0).sqrt(), EXACT, "transient exact");
+        assert_close(speed.quasi_static_mps, 140.0 / (m_r * 75_000.0).sqrt(), EXACT, "quasi-static exact");
         assert_eq!(speed.transient_governed_by, Some(Governing::Force));
         assert_eq!(speed.quasi_static_governed_by, Governing::Force);
     }
@@ -577,12 +494,7 @@ mod tests {
         let speed = permissible_speed(&hand(), m_r, area_m2).expect("valid inputs");
         assert_eq!(speed.quasi_static_governed_by, Governing::Pressure);
         assert_eq!(speed.transient_governed_by, Some(Governing::Pressure));
-        assert_close(
-            speed.quasi_static_mps,
-            95.0 / (m_r * 75_000.0).sqrt(),
-            EXACT,
-            "pressure-governed quasi-static",
-        );
+        assert_close(speed.quasi_static_mps, 95.0 / (m_r * 75_000.0).sqrt(), EXACT, "pressure-governed quasi-static");
         let mu = 0.6 * m_r / (0.6 + m_r);
         assert_close(
             speed.transient_mps.expect("permissible"),
@@ -596,8 +508,7 @@ mod tests {
     fn skull_and_face_have_no_transient_speed() {
         let model = BodyModel::iso_ts_15066();
         for region in [BodyRegion::Skull, BodyRegion::Face] {
-            let speed =
-                permissible_speed(model.get(region), 16.75, ONE_CM2_IN_M2).expect("valid inputs");
+            let speed = permissible_speed(model.get(region), 16.75, ONE_CM2_IN_M2).expect("valid inputs");
             assert_eq!(speed.transient_mps, None, "{region}");
             assert_eq!(speed.transient_governed_by, None, "{region}");
             assert!(speed.quasi_static_mps > 0.0, "{region}");
@@ -605,15 +516,9 @@ mod tests {
             assert!(speed.speed_ratio(ContactType::QuasiStatic, 0.01).is_some());
         }
         // Skull quasi-static: p·A = 110 N < 130 N, so pressure governs at 1 cm².
-        let skull = permissible_speed(model.get(BodyRegion::Skull), 16.75, ONE_CM2_IN_M2)
-            .expect("valid inputs");
+        let skull = permissible_speed(model.get(BodyRegion::Skull), 16.75, ONE_CM2_IN_M2).expect("valid inputs");
         assert_eq!(skull.quasi_static_governed_by, Governing::Pressure);
-        assert_close(
-            skull.quasi_static_mps,
-            110.0 / (16.75_f64 * 150_000.0).sqrt(),
-            EXACT,
-            "skull quasi-static",
-        );
+        assert_close(skull.quasi_static_mps, 110.0 / (16.75_f64 * 150_000.0).sqrt(), EXACT, "skull quasi-static");
     }
 
     #[test]
@@ -644,13 +549,9 @@ mod tests {
 
     #[test]
     fn permissible_speed_rejects_unusable_robot_values() {
-        for (mass, area) in [
-            (0.0, ONE_CM2_IN_M2),
-            (-1.0, ONE_CM2_IN_M2),
-            (f64::INFINITY, ONE_CM2_IN_M2),
-            (10.0, 0.0),
-            (10.0, f64::NAN),
-        ] {
+        for (mass, area) in
+            [(0.0, ONE_CM2_IN_M2), (-1.0, ONE_CM2_IN_M2), (f64::INFINITY, ONE_CM2_IN_M2), (10.0, 0.0), (10.0, f64::NAN)]
+        {
             let error = permissible_speed(&hand(), mass, area).expect_err("unusable input");
             assert!(error.to_string().contains("must be"), "{error}");
         }
@@ -659,25 +560,17 @@ mod tests {
     #[test]
     fn permissible_speed_json_shape() {
         let model = BodyModel::iso_ts_15066();
-        let skull = permissible_speed(model.get(BodyRegion::Skull), 16.75, ONE_CM2_IN_M2)
-            .expect("valid inputs");
+        let skull = permissible_speed(model.get(BodyRegion::Skull), 16.75, ONE_CM2_IN_M2).expect("valid inputs");
         let json = serde_json::to_value(skull).expect("serializes");
         assert!(json["transient_mps"].is_null());
         assert!(json["transient_governed_by"].is_null());
         assert_eq!(json["quasi_static_governed_by"], "pressure");
-        assert_eq!(
-            serde_json::to_value(ContactType::QuasiStatic).expect("serializes"),
-            "quasi_static"
-        );
-        assert_eq!(
-            serde_json::to_value(Governing::Force).expect("serializes"),
-            "force"
-        );
+        assert_eq!(serde_json::to_value(ContactType::QuasiStatic).expect("serializes"), "quasi_static");
+        assert_eq!(serde_json::to_value(Governing::Force).expect("serializes"), "force");
     }
 
     fn distance(stop_time_s: f64, resolution_m: f64) -> MinimumDistance {
-        iso13855_min_distance(stop_time_s, resolution_m, Iso13855Edition::E2010)
-            .expect("valid inputs")
+        iso13855_min_distance(stop_time_s, resolution_m, Iso13855Edition::E2010).expect("valid inputs")
     }
 
     fn assert_distance(actual: MinimumDistance, k_mps: f64, c_m: f64, s_m: f64, what: &str) {
@@ -746,41 +639,25 @@ mod tests {
 
     #[test]
     fn iso13855_rejects_coarse_resolution() {
-        let error = iso13855_min_distance(0.1, 0.071, Iso13855Edition::E2010)
-            .expect_err("d > 70 mm is out of scope");
+        let error = iso13855_min_distance(0.1, 0.071, Iso13855Edition::E2010).expect_err("d > 70 mm is out of scope");
         assert!(matches!(error, LimitsError::ResolutionTooCoarse { .. }));
         assert!(error.to_string().contains("70 mm"), "{error}");
     }
 
     #[test]
     fn iso13855_rejects_unusable_inputs() {
-        for (t, d) in [
-            (-0.01, 0.014),
-            (f64::NAN, 0.014),
-            (f64::INFINITY, 0.014),
-            (0.1, 0.0),
-            (0.1, -0.014),
-            (0.1, f64::NAN),
-        ] {
-            let error =
-                iso13855_min_distance(t, d, Iso13855Edition::E2010).expect_err("unusable input");
-            assert!(
-                matches!(error, LimitsError::InvalidQuantity { .. }),
-                "T {t}, d {d}: {error}"
-            );
+        for (t, d) in
+            [(-0.01, 0.014), (f64::NAN, 0.014), (f64::INFINITY, 0.014), (0.1, 0.0), (0.1, -0.014), (0.1, f64::NAN)]
+        {
+            let error = iso13855_min_distance(t, d, Iso13855Edition::E2010).expect_err("unusable input");
+            assert!(matches!(error, LimitsError::InvalidQuantity { .. }), "T {t}, d {d}: {error}");
         }
     }
 
     #[test]
     fn iso13855_2024_is_refused_in_plain_words() {
-        let error = iso13855_min_distance(0.32, 0.014, Iso13855Edition::E2024)
-            .expect_err("2024 is not implemented");
-        assert_eq!(
-            error,
-            LimitsError::EditionNotImplemented {
-                edition: Iso13855Edition::E2024
-            }
-        );
+        let error = iso13855_min_distance(0.32, 0.014, Iso13855Edition::E2024).expect_err("2024 is not implemented");
+        assert_eq!(error, LimitsError::EditionNotImplemented { edition: Iso13855Edition::E2024 });
         let message = error.to_string();
         assert!(message.contains("not implemented"), "{message}");
         assert!(message.contains("not verified"), "{message}");
@@ -790,14 +667,8 @@ mod tests {
 
     #[test]
     fn iso13855_edition_names() {
-        assert_eq!(
-            "2010".parse::<Iso13855Edition>(),
-            Ok(Iso13855Edition::E2010)
-        );
-        assert_eq!(
-            "2024".parse::<Iso13855Edition>(),
-            Ok(Iso13855Edition::E2024)
-        );
+        assert_eq!("2010".parse::<Iso13855Edition>(), Ok(Iso13855Edition::E2010));
+        assert_eq!("2024".parse::<Iso13855Edition>(), Ok(Iso13855Edition::E2024));
         assert!("2011".parse::<Iso13855Edition>().is_err());
         let parsed: Iso13855Edition = serde_json::from_str("\"2024\"").expect("deserializes");
         assert_eq!(parsed, Iso13855Edition::E2024);
@@ -841,7 +712,12 @@ pub struct SpeedLimits {
 }
 
 /// Permissible speeds of every region for a robot.
-pub fn speed_limits(body: &BodyModel, moving_mass_kg: f64, payload_kg: f64, contact_area_m2: f64) -> Result<SpeedLimits, LimitsError> {
+pub fn speed_limits(
+    body: &BodyModel,
+    moving_mass_kg: f64,
+    payload_kg: f64,
+    contact_area_m2: f64,
+) -> Result<SpeedLimits, LimitsError> {
     let m_r = effective_robot_mass_kg(moving_mass_kg, payload_kg)?;
     let mut regions = Vec::with_capacity(12);
     for r in BodyRegion::ALL {
@@ -855,7 +731,12 @@ pub fn speed_limits(body: &BodyModel, moving_mass_kg: f64, payload_kg: f64, cont
         });
     }
     Ok(SpeedLimits {
-        robot: RobotMasses { moving_mass: moving_mass_kg, payload: payload_kg, effective_mass: m_r, contact_area: contact_area_m2 },
+        robot: RobotMasses {
+            moving_mass: moving_mass_kg,
+            payload: payload_kg,
+            effective_mass: m_r,
+            contact_area: contact_area_m2,
+        },
         regions,
     })
 }
@@ -865,7 +746,13 @@ pub fn render_speed_limits(s: &SpeedLimits, body: &BodyModel) -> String {
     use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
     let mut t = Table::new();
     t.load_style(UTF8_FULL_CONDENSED).set_header(vec![
-        "region", "body region", "F_s (N)", "p_s (N/cm²)", "transient (m/s)", "quasi-static (m/s)", "governed by",
+        "region",
+        "body region",
+        "F_s (N)",
+        "p_s (N/cm²)",
+        "transient (m/s)",
+        "quasi-static (m/s)",
+        "governed by",
     ]);
     let name = |g: Governing| match g {
         Governing::Force => "force",

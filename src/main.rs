@@ -7,14 +7,14 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use riskrl::cell::Cell;
 use riskrl::body::BodyModel;
+use riskrl::cell::Cell;
 use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, InputError};
+use riskrl::inspect::{inspect, render_tables};
 use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
+use riskrl::measures::{apply_measures, load_measures};
 use riskrl::report::{Report, render_markdown, render_table};
 use riskrl::risk::{Conditions, RiskModel, assess};
-use riskrl::inspect::{inspect, render_tables};
-use riskrl::measures::{apply_measures, load_measures};
 use riskrl::scene::Scene;
 
 /// Risk assessment and prevention-measure advice for collaborative robot
@@ -122,8 +122,12 @@ fn run(cli: Cli) -> Result<i32, Error> {
             }
             Ok(EXIT_OK)
         }
-        Command::Assess { cell, measures, format, svg } => assess_command(&cell, measures.as_deref(), format, svg.as_deref()),
-        Command::Verify { cell, measures, format, svg } => assess_command(&cell, Some(&measures), format, svg.as_deref()),
+        Command::Assess { cell, measures, format, svg } => {
+            assess_command(&cell, measures.as_deref(), format, svg.as_deref())
+        }
+        Command::Verify { cell, measures, format, svg } => {
+            assess_command(&cell, Some(&measures), format, svg.as_deref())
+        }
         Command::Limits { cell, moving_mass, payload, contact_area, stop_time, resolution, edition, json } => {
             limits(cell, moving_mass, payload, contact_area, stop_time, resolution, &edition, json)
         }
@@ -156,7 +160,9 @@ fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Opt
     };
     if let Some(path) = svg {
         let picture = match &after {
-            Some((applied, list)) => riskrl::svg::top_view_with_measures(&cell, &scene, &model, &applied.assessment, list),
+            Some((applied, list)) => {
+                riskrl::svg::top_view_with_measures(&cell, &scene, &model, &applied.assessment, list)
+            }
             None => riskrl::svg::top_view(&cell, &scene, &model, &before),
         };
         std::fs::write(path, picture).map_err(|e| Error::Runtime(format!("cannot write {}: {e}", path.display())))?;
@@ -197,7 +203,11 @@ fn limits(
             (body, robot.moving_mass_kg(r.moving_mass), r.payload_kg, r.contact_area_m2)
         }
         (None, Some(m), Some(l)) => (BodyModel::iso_ts_15066(), m, l, contact_area.unwrap_or(1.0e-4)),
-        _ => return Err(usage("give a cell file, or --moving-mass and --payload, or --stop-time and --resolution".into())),
+        _ => {
+            return Err(usage(
+                "give a cell file, or --moving-mass and --payload, or --stop-time and --resolution".into(),
+            ));
+        }
     };
     let table = speed_limits(&body, m, l, area).map_err(|e| usage(e.to_string()))?;
     if json {

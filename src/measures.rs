@@ -108,10 +108,15 @@ pub const ZONE_MAX_HEIGHT_M: f64 = 2.5;
 
 /// Reads and validates a measures file against its cell.
 pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, "", format!("cannot read the measures file: {e}")))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::new(path, "", format!("cannot read the measures file: {e}")))?;
     let file: MeasuresFile = parse_yaml_strict(&text, path)?;
     if file.riskrl != crate::cell::SCHEMA_VERSION {
-        return Err(InputError::new(path, "riskrl", format!("schema version {} is not supported; this riskrl reads version 1", file.riskrl)));
+        return Err(InputError::new(
+            path,
+            "riskrl",
+            format!("schema version {} is not supported; this riskrl reads version 1", file.riskrl),
+        ));
     }
     for (i, m) in file.measures.iter().enumerate() {
         validate_measure(m, cell).map_err(|(key, msg)| InputError::new(path, format!("measures[{i}].{key}"), msg))?;
@@ -119,7 +124,13 @@ pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputErro
     let zones = file.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
     let max_zones = cell.file.measures.tcp_zone.max_zones;
     if zones > max_zones {
-        return Err(InputError::new(path, "measures", format!("{zones} TCP zones, but the safety controller takes {max_zones} (`measures.tcp_zone.max_zones` of the cell)")));
+        return Err(InputError::new(
+            path,
+            "measures",
+            format!(
+                "{zones} TCP zones, but the safety controller takes {max_zones} (`measures.tcp_zone.max_zones` of the cell)"
+            ),
+        ));
     }
     Ok(file.measures)
 }
@@ -132,7 +143,13 @@ pub fn validate_measure(m: &Measure, cell: &Cell) -> Result<(), (String, String)
     let devices = &cell.file.measures;
     let polyline = |kind: &str, points: &[FloorPoint], max_points: usize| -> Result<(), (String, String)> {
         if points.len() < 2 || points.len() > max_points {
-            return Err((format!("{kind}.points"), format!("a {kind} has 2 to {max_points} points (`measures.{kind}.max_points` of the cell), got {}", points.len())));
+            return Err((
+                format!("{kind}.points"),
+                format!(
+                    "a {kind} has 2 to {max_points} points (`measures.{kind}.max_points` of the cell), got {}",
+                    points.len()
+                ),
+            ));
         }
         if let Some(k) = (1..points.len()).find(|&k| points[k] == points[k - 1]) {
             return Err((format!("{kind}.points[{k}]"), "repeats the point before it".into()));
@@ -147,7 +164,10 @@ pub fn validate_measure(m: &Measure, cell: &Cell) -> Result<(), (String, String)
             return Err((format!("{kind}.active"), format!("the window [{}, {}] s is empty", w[0], w[1])));
         }
         if w[1] < t0 || w[0] > t1 {
-            return Err((format!("{kind}.active"), format!("the window [{}, {}] s lies outside the cycle [{t0}, {t1}] s", w[0], w[1])));
+            return Err((
+                format!("{kind}.active"),
+                format!("the window [{}, {}] s lies outside the cycle [{t0}, {t1}] s", w[0], w[1]),
+            ));
         }
         Ok(())
     };
@@ -160,12 +180,18 @@ pub fn validate_measure(m: &Measure, cell: &Cell) -> Result<(), (String, String)
         Measure::TcpZone(z) => {
             for k in 0..3 {
                 if z.min_m[k] >= z.max_m[k] {
-                    return Err(("tcp_zone".into(), format!("min must be below max in every axis (axis {k}: {} ≥ {})", z.min_m[k], z.max_m[k])));
+                    return Err((
+                        "tcp_zone".into(),
+                        format!("min must be below max in every axis (axis {k}: {} ≥ {})", z.min_m[k], z.max_m[k]),
+                    ));
                 }
             }
             let floor = crate::geometry::FloorRect { min: [z.min_m[0], z.min_m[1]], max: [z.max_m[0], z.max_m[1]] };
             if !grid.contains_rect(&floor) || z.min_m[2] < 0.0 || z.max_m[2] > ZONE_MAX_HEIGHT_M {
-                return Err(("tcp_zone".into(), format!("the zone leaves the cell (grid in x and y, 0 to {ZONE_MAX_HEIGHT_M} m in z)")));
+                return Err((
+                    "tcp_zone".into(),
+                    format!("the zone leaves the cell (grid in x and y, 0 to {ZONE_MAX_HEIGHT_M} m in z)"),
+                ));
             }
             match z.active_s {
                 Some(w) => window("tcp_zone", w),
@@ -300,7 +326,14 @@ pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &
 /// [`apply_measures`], reusing floor states of earlier evaluations and starting each
 /// zone's search from `hints` (its ratio before, in zone order): same result, fewer
 /// evaluations when a new measure changes little.
-pub fn apply_measures_cached(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure], cache: &mut FloorCache, hints: &[f64]) -> Applied {
+pub fn apply_measures_cached(
+    cell: &Cell,
+    scene: &Scene,
+    model: &RiskModel,
+    measures: &[Measure],
+    cache: &mut FloorCache,
+    hints: &[f64],
+) -> Applied {
     let grid = &scene.grid;
     let n = scene.frames();
     let mut fixed = Conditions::baseline(cell, scene);
@@ -311,16 +344,29 @@ pub fn apply_measures_cached(cell: &Cell, scene: &Scene, model: &RiskModel, meas
         if let Measure::PhysicalBarrier(b) = m {
             let cells = barrier_cells(grid, &b.points, devices.physical_barrier.thickness_m);
             walls.union_with(&cells);
-            fixed.surfaces.add_wall(&format!("fence {}", i + 1), &b.points, devices.physical_barrier.height_m, devices.physical_barrier.thickness_m);
-            if let Some(frame) = (0..n).find(|&t| robot_below(scene, t, devices.physical_barrier.height_m).intersects(&cells)) {
+            fixed.surfaces.add_wall(
+                &format!("fence {}", i + 1),
+                &b.points,
+                devices.physical_barrier.height_m,
+                devices.physical_barrier.thickness_m,
+            );
+            if let Some(frame) =
+                (0..n).find(|&t| robot_below(scene, t, devices.physical_barrier.height_m).intersects(&cells))
+            {
                 barrier_hits.push(BarrierHit { measure: i, frame });
             }
         }
     }
-    let zones: Vec<(usize, &TcpZone)> = measures.iter().enumerate().filter_map(|(i, m)| if let Measure::TcpZone(z) = m { Some((i, z)) } else { None }).collect();
+    let zones: Vec<(usize, &TcpZone)> = measures
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| if let Measure::TcpZone(z) = m { Some((i, z)) } else { None })
+        .collect();
     let holds: Vec<Vec<usize>> = zones
         .iter()
-        .map(|(_, z)| (0..n).filter(|&t| in_window(z.active_s, scene.times_s[t]) && z.contains(&scene.tcp_pos[t])).collect())
+        .map(|(_, z)| {
+            (0..n).filter(|&t| in_window(z.active_s, scene.times_s[t]) && z.contains(&scene.tcp_pos[t])).collect()
+        })
         .collect();
     let mut ratios = vec![1.0; zones.len()];
     let min_ratio = devices.tcp_zone.min_speed_ratio;
@@ -340,7 +386,17 @@ pub fn apply_measures_cached(cell: &Cell, scene: &Scene, model: &RiskModel, meas
     // frames are acceptable: unique for a monotone risk, so a search that starts from
     // a hint (the ratio before the latest measure) finds what a cold search finds.
     let ratio_of = |k: usize| min_ratio + (1.0 - min_ratio) * k as f64 / RATIO_STEPS as f64;
-    let mut steps: Vec<usize> = (0..zones.len()).map(|z| hints.get(z).map(|&h| ((h - min_ratio) / (1.0 - min_ratio) * RATIO_STEPS as f64).round().clamp(0.0, RATIO_STEPS as f64) as usize).unwrap_or(RATIO_STEPS)).collect();
+    let mut steps: Vec<usize> = (0..zones.len())
+        .map(|z| {
+            hints
+                .get(z)
+                .map(|&h| {
+                    ((h - min_ratio) / (1.0 - min_ratio) * RATIO_STEPS as f64).round().clamp(0.0, RATIO_STEPS as f64)
+                        as usize
+                })
+                .unwrap_or(RATIO_STEPS)
+        })
+        .collect();
     let mut feasible = vec![true; zones.len()];
     for _pass in 0..zones.len().max(1) * 2 {
         let mut changed = false;
@@ -394,14 +450,28 @@ fn in_window(w: Option<[f64; 2]>, t: f64) -> bool {
 }
 
 /// Are all contacts at `frames` at or below the acceptable level?
-fn frames_acceptable(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize], cache: &mut FloorCache) -> bool {
+fn frames_acceptable(
+    scene: &Scene,
+    model: &RiskModel,
+    cond: &Conditions,
+    frames: &[usize],
+    cache: &mut FloorCache,
+) -> bool {
     frame_levels(scene, model, cond, frames, cache).iter().all(|&l| l <= model.acceptable)
 }
 
 /// The conditions for speed ratios `sr`: stop times and (with `footprints`) stopping
 /// footprints at that speed, detection barriers judged frame by frame.
 #[allow(clippy::too_many_arguments)]
-fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Conditions, walls: &BitGrid, sr: Vec<f64>, footprints: bool) -> (Conditions, Vec<CurtainStatus>) {
+fn conditions_at(
+    cell: &Cell,
+    scene: &Scene,
+    measures: &[Measure],
+    fixed: &Conditions,
+    walls: &BitGrid,
+    sr: Vec<f64>,
+    footprints: bool,
+) -> (Conditions, Vec<CurtainStatus>) {
     let grid = &scene.grid;
     let n = scene.frames();
     let db = &cell.file.measures.detection_barrier;
@@ -437,7 +507,9 @@ fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Condi
             // The cell's curtain settings were checked against the calculator when the
             // cell was loaded, so a refusal cannot happen here; were it to, the curtain
             // would count as ineffective, the safe side.
-            let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855).map(|d| d.min_distance_m).unwrap_or(f64::INFINITY);
+            let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855)
+                .map(|d| d.min_distance_m)
+                .unwrap_or(f64::INFINITY);
             let actual_m = distance_to_cells(grid, &b.points, &sro[t]);
             let effective = actual_m >= required_m;
             if effective {
@@ -448,7 +520,8 @@ fn conditions_at(cell: &Cell, scene: &Scene, measures: &[Measure], fixed: &Condi
         }
         curtains.push(CurtainStatus { measure: i, frames });
     }
-    let conditions = Conditions { blocked, speed_ratio: sr, stop_time_s, sro, surfaces: fixed.surfaces.clone(), reach_obstacles };
+    let conditions =
+        Conditions { blocked, speed_ratio: sr, stop_time_s, sro, surfaces: fixed.surfaces.clone(), reach_obstacles };
     (conditions, curtains)
 }
 
@@ -528,7 +601,9 @@ impl Applied {
                     measure: m.clone(),
                     hit_by_robot: self.barrier_hits.iter().find(|h| h.measure == i).cloned(),
                     effective: curtain.map(CurtainStatus::effective_in_window),
-                    ineffective_frames: curtain.map(|c| c.frames.iter().filter(|f| !f.effective).copied().collect()).unwrap_or_default(),
+                    ineffective_frames: curtain
+                        .map(|c| c.frames.iter().filter(|f| !f.effective).copied().collect())
+                        .unwrap_or_default(),
                     zone: self.zones.iter().find(|z| z.measure == i).cloned(),
                 }
             })
@@ -543,9 +618,19 @@ impl Applied {
             .iter()
             .filter(|c| !c.effective_in_window())
             .map(|c| {
-                let worst = c.frames.iter().filter(|f| !f.effective).min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)));
+                let worst = c
+                    .frames
+                    .iter()
+                    .filter(|f| !f.effective)
+                    .min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)));
                 match worst {
-                    Some(f) => format!("measure {} at t = {:.2} s: {:.3} m from the stopping robot, ISO 13855 needs {:.3} m", c.measure + 1, f.t, f.actual_m, f.required_m),
+                    Some(f) => format!(
+                        "measure {} at t = {:.2} s: {:.3} m from the stopping robot, ISO 13855 needs {:.3} m",
+                        c.measure + 1,
+                        f.t,
+                        f.actual_m,
+                        f.required_m
+                    ),
                     None => format!("measure {}", c.measure + 1),
                 }
             })
@@ -554,7 +639,12 @@ impl Applied {
             .zones
             .iter()
             .filter(|z| !z.feasible || z.speed_ratio < min_speed_ratio)
-            .map(|z| format!("measure {}: no speed ratio down to {min_speed_ratio} makes every contact in the zone acceptable", z.measure + 1))
+            .map(|z| {
+                format!(
+                    "measure {}: no speed ratio down to {min_speed_ratio} makes every contact in the zone acceptable",
+                    z.measure + 1
+                )
+            })
             .collect();
         let curtains = self.curtains.len();
         let zones = self.zones.iter().filter(|z| !z.frames.is_empty()).count();
@@ -565,7 +655,9 @@ impl Applied {
                 detail: if curtains == 0 {
                     "no detection barriers".into()
                 } else if bad_curtains.is_empty() {
-                    format!("all {curtains} detection barriers far enough from the stopping robot throughout their windows")
+                    format!(
+                        "all {curtains} detection barriers far enough from the stopping robot throughout their windows"
+                    )
                 } else {
                     bad_curtains.join("; ")
                 },
@@ -576,7 +668,11 @@ impl Applied {
                 detail: if self.barrier_hits.is_empty() {
                     "no fence stands where the robot passes below its top".into()
                 } else {
-                    self.barrier_hits.iter().map(|h| format!("measure {} is hit by the robot at frame {}", h.measure + 1, h.frame)).collect::<Vec<_>>().join("; ")
+                    self.barrier_hits
+                        .iter()
+                        .map(|h| format!("measure {} is hit by the robot at frame {}", h.measure + 1, h.frame))
+                        .collect::<Vec<_>>()
+                        .join("; ")
                 },
             },
             Check {
@@ -585,7 +681,10 @@ impl Applied {
                 detail: if self.zones.is_empty() {
                     "no TCP speed zones".into()
                 } else if bad_zones.is_empty() {
-                    format!("{} zones, {zones} of them holding the TCP; every speed ratio at or above {min_speed_ratio}", self.zones.len())
+                    format!(
+                        "{} zones, {zones} of them holding the TCP; every speed ratio at or above {min_speed_ratio}",
+                        self.zones.len()
+                    )
                 } else {
                     bad_zones.join("; ")
                 },

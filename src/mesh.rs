@@ -19,7 +19,8 @@ impl TriMesh {
     /// in the geometry's own frame, as URDF's `<mesh scale>` does).
     pub fn append(&mut self, other: &TriMesh, pose: &Isometry3<f64>, scale: [f64; 3]) {
         let base = self.vertices.len() as u32;
-        self.vertices.extend(other.vertices.iter().map(|v| pose * Point3::new(v.x * scale[0], v.y * scale[1], v.z * scale[2])));
+        self.vertices
+            .extend(other.vertices.iter().map(|v| pose * Point3::new(v.x * scale[0], v.y * scale[1], v.z * scale[2])));
         self.triangles.extend(other.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
     }
 
@@ -47,7 +48,13 @@ const ROUND_SEGMENTS: usize = 24;
 pub fn tessellate_box(size: [f64; 3]) -> TriMesh {
     let h = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
     let vertices = (0..8)
-        .map(|i| Point3::new(if i & 1 == 0 { -h[0] } else { h[0] }, if i & 2 == 0 { -h[1] } else { h[1] }, if i & 4 == 0 { -h[2] } else { h[2] }))
+        .map(|i| {
+            Point3::new(
+                if i & 1 == 0 { -h[0] } else { h[0] },
+                if i & 2 == 0 { -h[1] } else { h[1] },
+                if i & 4 == 0 { -h[2] } else { h[2] },
+            )
+        })
         .collect();
     let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
     let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
@@ -96,7 +103,11 @@ pub fn tessellate_sphere(radius: f64, cylinder_length: f64) -> TriMesh {
     for (polar, offset) in &ring_z {
         for k in 0..n {
             let a = std::f64::consts::TAU * k as f64 / n as f64;
-            m.vertices.push(Point3::new(radius * polar.sin() * a.cos(), radius * polar.sin() * a.sin(), radius * polar.cos() + offset));
+            m.vertices.push(Point3::new(
+                radius * polar.sin() * a.cos(),
+                radius * polar.sin() * a.sin(),
+                radius * polar.cos() + offset,
+            ));
         }
     }
     for r in 0..ring_z.len() - 1 {
@@ -160,7 +171,12 @@ pub fn parse_mesh(bytes: &[u8], path: &Path) -> Result<TriMesh, String> {
         }
         "dae" => loader.load_collada_from_slice(bytes, path),
         "obj" => loader.load_obj_from_slice(bytes, path),
-        other => return Err(format!("mesh {}: the format `.{other}` is not supported (STL, OBJ and COLLADA are)", path.display())),
+        other => {
+            return Err(format!(
+                "mesh {}: the format `.{other}` is not supported (STL, OBJ and COLLADA are)",
+                path.display()
+            ));
+        }
     }
     .map_err(|e| format!("mesh {} cannot be read: {e}", path.display()))?;
     let mut out = TriMesh::default();

@@ -75,22 +75,52 @@ pub struct Report {
 
 impl Report {
     /// The report of the cell without measures.
-    pub fn new(cell: &Cell, scene: &Scene, model: &RiskModel, cond: &Conditions, a: &Assessment, extra_checks: Vec<Check>) -> Report {
+    pub fn new(
+        cell: &Cell,
+        scene: &Scene,
+        model: &RiskModel,
+        cond: &Conditions,
+        a: &Assessment,
+        extra_checks: Vec<Check>,
+    ) -> Report {
         Report::with_volume(cell, scene, model, cond, a, extra_checks, 0.0)
     }
 
     /// The report of the cell with measures applied, and the summary without them.
-    pub fn with_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure], applied: &Applied, before: &Assessment) -> Report {
+    pub fn with_measures(
+        cell: &Cell,
+        scene: &Scene,
+        model: &RiskModel,
+        measures: &[Measure],
+        applied: &Applied,
+        before: &Assessment,
+    ) -> Report {
         let baseline = Conditions::baseline(cell, scene);
         let before = Report::new(cell, scene, model, &baseline, before, Vec::new()).summary;
         let checks = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio);
-        let mut r = Report::with_volume(cell, scene, model, &applied.conditions, &applied.assessment, checks, applied.tcp_volume_time());
+        let mut r = Report::with_volume(
+            cell,
+            scene,
+            model,
+            &applied.conditions,
+            &applied.assessment,
+            checks,
+            applied.tcp_volume_time(),
+        );
         r.before = Some(before);
         r.measures = applied.entries(measures);
         r
     }
 
-    fn with_volume(cell: &Cell, scene: &Scene, model: &RiskModel, cond: &Conditions, a: &Assessment, extra_checks: Vec<Check>, tcp_volume_time: f64) -> Report {
+    fn with_volume(
+        cell: &Cell,
+        scene: &Scene,
+        model: &RiskModel,
+        cond: &Conditions,
+        a: &Assessment,
+        extra_checks: Vec<Check>,
+        tcp_volume_time: f64,
+    ) -> Report {
         let times = &scene.times_s;
         let hazards: Vec<HazardEntry> = a
             .hazards
@@ -125,14 +155,23 @@ impl Report {
                 detail: if unacceptable == 0 {
                     format!("every risk is at or below level {}", model.acceptable)
                 } else {
-                    format!("{unacceptable} of {} hazards are above level {} (highest {})", hazards.len(), model.acceptable, a.max_risk)
+                    format!(
+                        "{unacceptable} of {} hazards are above level {} (highest {})",
+                        hazards.len(),
+                        model.acceptable,
+                        a.max_risk
+                    )
                 },
             },
             mhaa_check(model, scene, a),
         ];
         checks.extend(extra_checks);
         let free = scene.wc.len() - scene.wc.count();
-        let haa_fraction = if free == 0 { 0.0 } else { a.haa.iter().map(|h| h.count() as f64 / free as f64).sum::<f64>() / a.haa.len() as f64 };
+        let haa_fraction = if free == 0 {
+            0.0
+        } else {
+            a.haa.iter().map(|h| h.count() as f64 / free as f64).sum::<f64>() / a.haa.len() as f64
+        };
         let ct = cycle_time_s(scene, &a.speed_ratio);
         let ct0 = cycle_time_s(scene, &vec![1.0; scene.frames()]);
         let accepted = checks.iter().all(|c| c.passed);
@@ -162,7 +201,11 @@ fn mhaa_check(model: &RiskModel, scene: &Scene, a: &Assessment) -> Check {
         return Check { id: "mhaa_reachable", passed: true, detail: "no mandatory access areas in the cell".into() };
     }
     if a.mhaa_blocked.is_empty() {
-        return Check { id: "mhaa_reachable", passed: true, detail: format!("all {} mandatory access areas reachable at every frame", model.mandatory.len()) };
+        return Check {
+            id: "mhaa_reachable",
+            passed: true,
+            detail: format!("all {} mandatory access areas reachable at every frame", model.mandatory.len()),
+        };
     }
     let mut names: Vec<String> = Vec::new();
     for &(m, t) in &a.mhaa_blocked {
@@ -171,7 +214,11 @@ fn mhaa_check(model: &RiskModel, scene: &Scene, a: &Assessment) -> Check {
             names.push(n);
         }
     }
-    Check { id: "mhaa_reachable", passed: false, detail: format!("not reachable: {}{}", names.join(", "), if a.mhaa_blocked.len() > 5 { ", ..." } else { "" }) }
+    Check {
+        id: "mhaa_reachable",
+        passed: false,
+        detail: format!("not reachable: {}{}", names.join(", "), if a.mhaa_blocked.len() > 5 { ", ..." } else { "" }),
+    }
 }
 
 /// The cells swept by the stopping robot over the whole cycle.
@@ -200,7 +247,15 @@ pub fn render_table(r: &Report) -> String {
     let mut out = String::new();
     let mut t = Table::new();
     t.load_style(UTF8_FULL_CONDENSED).set_header(vec![
-        "#", "risk", "area (person)", "body region", "link", "contact", "speed / permissible (m/s)", "Se Fr Pr Av", "time (s)",
+        "#",
+        "risk",
+        "area (person)",
+        "body region",
+        "link",
+        "contact",
+        "speed / permissible (m/s)",
+        "Se Fr Pr Av",
+        "time (s)",
     ]);
     for (i, h) in r.hazards.iter().take(TABLE_HAZARDS).enumerate() {
         t.add_row(vec![
@@ -220,7 +275,10 @@ pub fn render_table(r: &Report) -> String {
     } else {
         out.push_str(&format!("{t}\n"));
         if r.hazards.len() > TABLE_HAZARDS {
-            out.push_str(&format!("... and {} more hazards (see --format json or md)\n", r.hazards.len() - TABLE_HAZARDS));
+            out.push_str(&format!(
+                "... and {} more hazards (see --format json or md)\n",
+                r.hazards.len() - TABLE_HAZARDS
+            ));
         }
         out.push_str("Why (top hazards):\n");
         for (i, h) in r.hazards.iter().take(5).enumerate() {
@@ -241,7 +299,8 @@ pub fn render_table(r: &Report) -> String {
             if s.accepted { "ACCEPTED".to_string() } else { "NOT ACCEPTED".to_string() },
         ]
     };
-    let names = ["highest risk level", "hazards", "accessible floor", "cycle time", "TCP zone volume × time", "verdict"];
+    let names =
+        ["highest risk level", "hazards", "accessible floor", "cycle time", "TCP zone volume × time", "verdict"];
     let after = rows(&r.summary);
     match &r.before {
         Some(b) => {
@@ -288,13 +347,21 @@ pub fn render_markdown(r: &Report, cell: &Cell, model: &RiskModel) -> String {
         cell.file.robot.contact_area_m2 * 1e4
     ));
     md.push_str("- Body model: ISO/TS 15066:2016 Annex A (Table A.2 limits, smallest per region; Table A.3 k and m_H; transient limits 2 × quasi-static, none for skull/forehead and face), as carried into ISO 10218-2:2025");
-    md.push_str(if cell.file.risk.body_overrides.is_empty() { ".\n" } else { ", with the cell's per-region overrides.\n" });
+    md.push_str(if cell.file.risk.body_overrides.is_empty() {
+        ".\n"
+    } else {
+        ", with the cell's per-region overrides.\n"
+    });
     md.push_str("- Contact type: clamping (quasi-static) when a fixed surface lies along the motion within the ISO 13854 minimum gap of the region plus the stopping travel; otherwise transient. Clamping between robot links is not modelled.\n");
     md.push_str("- Risk estimation: four factors Se, Fr, Pr, Av and class Cl = Fr + Pr + Av (IEC 62061 Annex A / ISO/TR 14121-2 hybrid method), mapped to levels 1..5 by the matrix below.\n");
     md.push_str("- The limit values are as reproduced by public secondary sources: check them against your licensed copy of the standards. See `docs/risk-model.md` of riskrl for every default and its source.\n\n");
     md.push_str("Risk matrix (rows Se 4..1, columns Cl 3–4, 5–7, 8–10, 11–13, 14–15):\n\n| Se | 3–4 | 5–7 | 8–10 | 11–13 | 14–15 |\n|---|---|---|---|---|---|\n");
     for (i, row) in model.matrix.iter().enumerate() {
-        md.push_str(&format!("| {} | {} |\n", 4 - i, row.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" | ")));
+        md.push_str(&format!(
+            "| {} | {} |\n",
+            4 - i,
+            row.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" | ")
+        ));
     }
     md.push_str("\n## Hazards\n\n");
     if r.hazards.is_empty() {
@@ -354,16 +421,31 @@ fn render_measures(r: &Report) -> String {
             Measure::DetectionBarrier(b) => (
                 "light curtain",
                 format!("{} during {:.2}–{:.2} s", pts(&b.points), b.active_s[0], b.active_s[1]),
-                match m.ineffective_frames.iter().min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m))) {
+                match m
+                    .ineffective_frames
+                    .iter()
+                    .min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)))
+                {
                     None => "effective throughout its window".to_string(),
-                    Some(f) => format!("NOT effective at {} frames (worst t = {:.2} s: {:.3} m, needs {:.3} m)", m.ineffective_frames.len(), f.t, f.actual_m, f.required_m),
+                    Some(f) => format!(
+                        "NOT effective at {} frames (worst t = {:.2} s: {:.3} m, needs {:.3} m)",
+                        m.ineffective_frames.len(),
+                        f.t,
+                        f.actual_m,
+                        f.required_m
+                    ),
                 },
             ),
             Measure::TcpZone(z) => (
                 "TCP speed zone",
                 format!(
                     "x {:.2}…{:.2}, y {:.2}…{:.2}, z {:.2}…{:.2} m{}",
-                    z.min_m[0], z.max_m[0], z.min_m[1], z.max_m[1], z.min_m[2], z.max_m[2],
+                    z.min_m[0],
+                    z.max_m[0],
+                    z.min_m[1],
+                    z.max_m[1],
+                    z.min_m[2],
+                    z.max_m[2],
                     z.active_s.map(|w| format!(" during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
                 ),
                 match &m.zone {

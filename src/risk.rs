@@ -161,7 +161,8 @@ impl RiskModel {
                 .map_err(|e| InputError::new(&cell.path, "robot", e.to_string()))?;
             permissible.push(p);
         }
-        let permissible: [PermissibleSpeed; 12] = permissible.try_into().map_err(|_| InputError::new(&cell.path, "risk", "body model incomplete"))?;
+        let permissible: [PermissibleSpeed; 12] =
+            permissible.try_into().map_err(|_| InputError::new(&cell.path, "risk", "body model incomplete"))?;
         let matrix = match &f.risk.matrix {
             MatrixSpec::Default => DEFAULT_MATRIX,
             MatrixSpec::Table(t) => *t,
@@ -174,8 +175,20 @@ impl RiskModel {
                 let mut cells = BitGrid::for_grid(grid);
                 rasterize_polygon_centers(grid, &a.polygon, &mut cells);
                 let human = &f.humans.types[&a.human];
-                let active = scene.times_s.iter().map(|&t| a.during_s.is_none_or(|[t0, t1]| t >= t0 - 1e-9 && t <= t1 + 1e-9)).collect();
-                AreaModel { name: a.name.clone(), human: a.human.clone(), aware: human.aware, stature_m: human.stature_m, exposure: a.exposure, cells, active }
+                let active = scene
+                    .times_s
+                    .iter()
+                    .map(|&t| a.during_s.is_none_or(|[t0, t1]| t >= t0 - 1e-9 && t <= t1 + 1e-9))
+                    .collect();
+                AreaModel {
+                    name: a.name.clone(),
+                    human: a.human.clone(),
+                    aware: human.aware,
+                    stature_m: human.stature_m,
+                    exposure: a.exposure,
+                    cells,
+                    active,
+                }
             })
             .collect();
         let mandatory = f
@@ -411,7 +424,13 @@ struct DiscCounts {
 }
 
 impl DiscCounts {
-    fn new(grid: &crate::cell::Grid, model: &RiskModel, haa: &BitGrid, area: &BitGrid, obstacles: &BitGrid) -> DiscCounts {
+    fn new(
+        grid: &crate::cell::Grid,
+        model: &RiskModel,
+        haa: &BitGrid,
+        area: &BitGrid,
+        obstacles: &BitGrid,
+    ) -> DiscCounts {
         let (nx, ny) = (grid.nx, grid.ny);
         let region_of = if obstacles.count() == 0 { Vec::new() } else { label_regions(obstacles) };
         let regions = region_of.iter().filter(|&&r| r != u16::MAX).map(|&r| r as usize + 1).max().unwrap_or(0);
@@ -532,14 +551,21 @@ pub struct FloorCache {
 const FLOOR_CACHE_ENTRIES: usize = 16;
 
 impl FloorCache {
-    fn get(&mut self, grid: &crate::cell::Grid, model: &RiskModel, blocked: &BitGrid, obstacles: &BitGrid) -> std::sync::Arc<FloorState> {
+    fn get(
+        &mut self,
+        grid: &crate::cell::Grid,
+        model: &RiskModel,
+        blocked: &BitGrid,
+        obstacles: &BitGrid,
+    ) -> std::sync::Arc<FloorState> {
         if let Some(e) = self.entries.iter().find(|e| &e.blocked == blocked && &e.obstacles == obstacles) {
             return e.clone();
         }
         let mut haa = BitGrid::for_grid(grid);
         accessible_area(grid, blocked, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut haa);
         let counts = model.areas.par_iter().map(|a| DiscCounts::new(grid, model, &haa, &a.cells, obstacles)).collect();
-        let state = std::sync::Arc::new(FloorState { blocked: blocked.clone(), obstacles: obstacles.clone(), haa, counts });
+        let state =
+            std::sync::Arc::new(FloorState { blocked: blocked.clone(), obstacles: obstacles.clone(), haa, counts });
         if self.entries.len() >= FLOOR_CACHE_ENTRIES {
             self.entries.remove(0);
         }
@@ -573,7 +599,13 @@ impl Prepared {
 }
 
 /// The highest risk level at each of `frames` (the TCP-zone search needs no more).
-pub fn frame_levels(scene: &Scene, model: &RiskModel, cond: &Conditions, frames: &[usize], cache: &mut FloorCache) -> Vec<u8> {
+pub fn frame_levels(
+    scene: &Scene,
+    model: &RiskModel,
+    cond: &Conditions,
+    frames: &[usize],
+    cache: &mut FloorCache,
+) -> Vec<u8> {
     let prepared = Prepared::new(scene, model, cond, frames, cache);
     let slots = model.areas.len() * 12 * scene.robot.links.len();
     frames
@@ -610,7 +642,10 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
     let n_areas = model.areas.len();
     let n_links = scene.robot.links.len();
     let slots = n_areas * 12 * n_links;
-    let results: Vec<FrameResult> = (0..n_frames).into_par_iter().map(|t| assess_frame(scene, model, cond, &|f| counts_of(t, f), t, slots)).collect();
+    let results: Vec<FrameResult> = (0..n_frames)
+        .into_par_iter()
+        .map(|t| assess_frame(scene, model, cond, &|f| counts_of(t, f), t, slots))
+        .collect();
 
     let cells = grid.len();
     let mut r_grid = vec![0u8; n_frames * cells];
@@ -636,7 +671,11 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
         for [first, last] in frame_runs(frames, scene.cycle) {
             let run: Vec<&Contact> = run_frames(first, last, n_frames).filter_map(|t| frames[t].as_ref()).collect();
             let Some(worst) = run.iter().copied().reduce(|a, b| if b.worse_than(a) { b } else { a }) else { continue };
-            let clamping = run.iter().copied().filter(|c| c.cause.contact() == ContactType::QuasiStatic).reduce(|a, b| if b.worse_than(a) { b } else { a });
+            let clamping = run
+                .iter()
+                .copied()
+                .filter(|c| c.cause.contact() == ContactType::QuasiStatic)
+                .reduce(|a, b| if b.worse_than(a) { b } else { a });
             let (contact, cause) = match clamping {
                 Some(c) => (ContactType::QuasiStatic, c.cause),
                 None => (ContactType::Transient, worst.cause),
@@ -649,7 +688,18 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
         key(b).partial_cmp(&key(a)).unwrap_or(std::cmp::Ordering::Equal)
     });
     let max_risk = hazards.iter().map(|h| h.worst.level).max().unwrap_or(0);
-    Assessment { haa, hazards, r_grid, po_sum, r_sum, r_entries, max_risk, frame_max_level, mhaa_blocked, speed_ratio: cond.speed_ratio.clone() }
+    Assessment {
+        haa,
+        hazards,
+        r_grid,
+        po_sum,
+        r_sum,
+        r_entries,
+        max_risk,
+        frame_max_level,
+        mhaa_blocked,
+        speed_ratio: cond.speed_ratio.clone(),
+    }
 }
 
 /// Frame indices of a run from `first` to `last`, wrapping round.
@@ -686,7 +736,14 @@ fn frame_runs(frames: &[Option<Contact>], cycle: bool) -> Vec<[usize; 2]> {
     runs
 }
 
-fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_of: &dyn Fn(usize) -> &'a DiscCounts, t: usize, slots: usize) -> FrameResult {
+fn assess_frame<'a>(
+    scene: &Scene,
+    model: &RiskModel,
+    cond: &Conditions,
+    counts_of: &dyn Fn(usize) -> &'a DiscCounts,
+    t: usize,
+    slots: usize,
+) -> FrameResult {
     let grid = &scene.grid;
     let (nx, pad) = (grid.nx, model.pad);
     let (px_n, py_n) = (nx + 2 * pad, grid.ny + 2 * pad);
@@ -736,14 +793,22 @@ fn assess_frame<'a>(scene: &Scene, model: &RiskModel, cond: &Conditions, counts_
                 let po = count as f64 / model.discs[d].cells as f64;
                 let (hit, floor) = *ahead.get_or_insert_with(|| {
                     // Components from the model's table, the surfaces measures add by ray.
-                    let (extra, floor) = surfaces_ahead(&cond.surfaces, model.component_count, &p, dir, other_dir, max_gap + travel);
+                    let (extra, floor) =
+                        surfaces_ahead(&cond.surfaces, model.component_count, &p, dir, other_dir, max_gap + travel);
                     let known = model.component_hits[t * np + n];
                     (nearer(known, extra), floor)
                 });
                 let gap = limits.crushing_gap_m();
                 let cause = match (hit, floor) {
-                    (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface { surface: h.surface, distance_m: h.distance_m, gap_m: gap, travel_m: travel },
-                    (_, Some(fd)) if matches!(region, BodyRegion::Thigh | BodyRegion::LowerLeg) && fd <= gap + travel => {
+                    (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface {
+                        surface: h.surface,
+                        distance_m: h.distance_m,
+                        gap_m: gap,
+                        travel_m: travel,
+                    },
+                    (_, Some(fd))
+                        if matches!(region, BodyRegion::Thigh | BodyRegion::LowerLeg) && fd <= gap + travel =>
+                    {
                         ContactCause::Floor { distance_m: fd, gap_m: gap, travel_m: travel }
                     }
                     _ => ContactCause::Free { gap_m: gap, travel_m: travel },
@@ -853,15 +918,32 @@ mod tests {
 
     #[test]
     fn factors_and_matrix_follow_design_4_5_and_4_6() {
-        assert_eq!([severity(Some(0.5)), severity(Some(1.0)), severity(Some(1.5)), severity(Some(4.0)), severity(Some(4.1)), severity(None)], [1, 1, 2, 3, 4, 4]);
-        assert_eq!([0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.8, 0.9].map(probability_factor), [0, 1, 1, 2, 2, 3, 3, 4, 4, 5]);
+        assert_eq!(
+            [
+                severity(Some(0.5)),
+                severity(Some(1.0)),
+                severity(Some(1.5)),
+                severity(Some(4.0)),
+                severity(Some(4.1)),
+                severity(None)
+            ],
+            [1, 1, 2, 3, 4, 4]
+        );
+        assert_eq!(
+            [0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.8, 0.9].map(probability_factor),
+            [0, 1, 1, 2, 2, 3, 3, 4, 4, 5]
+        );
         assert_eq!(avoidance_factor(true, 0.2, ContactType::Transient), 1);
         assert_eq!(avoidance_factor(true, 0.3, ContactType::Transient), 3);
         assert_eq!(avoidance_factor(false, 0.2, ContactType::Transient), 3);
         assert_eq!(avoidance_factor(false, 0.3, ContactType::Transient), 5);
         assert_eq!(avoidance_factor(true, 0.2, ContactType::QuasiStatic), 3);
         assert_eq!(avoidance_factor(false, 0.3, ContactType::QuasiStatic), 5);
-        assert_eq!([Exposure::Hourly, Exposure::Daily, Exposure::Weekly, Exposure::Yearly, Exposure::Rare].map(exposure_factor), [5, 5, 4, 3, 2]);
+        assert_eq!(
+            [Exposure::Hourly, Exposure::Daily, Exposure::Weekly, Exposure::Yearly, Exposure::Rare]
+                .map(exposure_factor),
+            [5, 5, 4, 3, 2]
+        );
         let m = &DEFAULT_MATRIX;
         assert_eq!([4, 5, 7, 8, 10, 11, 13, 14, 15].map(|cl| risk_level(m, 4, cl)), [4, 4, 4, 4, 4, 5, 5, 5, 5]);
         assert_eq!([4, 7, 10, 13, 15].map(|cl| risk_level(m, 3, cl)), [1, 2, 3, 4, 5]);
@@ -879,8 +961,17 @@ mod tests {
     #[test]
     fn runs_wrap_round_a_cycle() {
         let c = Some(Contact {
-            level: 1, rho: Some(0.5), speed_mps: 0.1, permissible_mps: Some(0.2), severity: 1, exposure: 5, probability: 1, avoidance: 1, po: 0.1,
-            cause: ContactCause::Free { gap_m: 0.1, travel_m: 0.0 }, point: 0,
+            level: 1,
+            rho: Some(0.5),
+            speed_mps: 0.1,
+            permissible_mps: Some(0.2),
+            severity: 1,
+            exposure: 5,
+            probability: 1,
+            avoidance: 1,
+            po: 0.1,
+            cause: ContactCause::Free { gap_m: 0.1, travel_m: 0.0 },
+            point: 0,
         });
         let frames = vec![c, c, None, None, c, None, c];
         assert_eq!(frame_runs(&frames, true), vec![[4, 4], [6, 1]]);

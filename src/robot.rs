@@ -145,17 +145,26 @@ impl Robot {
 
     /// Loads a URDF file; `referrer` is the file that named it (for errors about
     /// the path itself).
-    pub fn from_urdf_file(path: &Path, geometry: GeometryKind, mesh_budget_bytes: u64, referrer: &Path) -> Result<Robot, InputError> {
+    pub fn from_urdf_file(
+        path: &Path,
+        geometry: GeometryKind,
+        mesh_budget_bytes: u64,
+        referrer: &Path,
+    ) -> Result<Robot, InputError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| InputError::new(referrer, "robot.urdf", format!("cannot read {}: {e}", path.display())))?;
         if looks_like_xacro(&text) {
             return Err(InputError::new(
                 path,
                 "",
-                format!("this is a xacro file, not a URDF: expand it first (for example `xacro {} > robot.urdf`) and point `robot.urdf` at the result", path.display()),
+                format!(
+                    "this is a xacro file, not a URDF: expand it first (for example `xacro {} > robot.urdf`) and point `robot.urdf` at the result",
+                    path.display()
+                ),
             ));
         }
-        let urdf = urdf_rs::read_from_string(&text).map_err(|e| InputError::new(path, "", format!("not a valid URDF: {e}")))?;
+        let urdf = urdf_rs::read_from_string(&text)
+            .map_err(|e| InputError::new(path, "", format!("not a valid URDF: {e}")))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         build_robot(&urdf, path, dir, geometry, mesh_budget_bytes)
     }
@@ -166,7 +175,11 @@ impl Robot {
         let check_joint = |key: String, name: &str, source: &Path| -> Result<usize, InputError> {
             match self.joint_index(name) {
                 Some(j) if self.joints[j].kind.is_movable() => Ok(j),
-                Some(_) => Err(InputError::new(source, key, format!("joint `{name}` is fixed in the URDF; only movable joints can be named here"))),
+                Some(_) => Err(InputError::new(
+                    source,
+                    key,
+                    format!("joint `{name}` is fixed in the URDF; only movable joints can be named here"),
+                )),
                 None => {
                     let hint = did_you_mean(name, movable.iter().copied())
                         .map(|m| format!(" (did you mean `{m}`?)"))
@@ -180,7 +193,11 @@ impl Robot {
         for (i, name) in wp.joints.iter().enumerate() {
             let j = check_joint(format!("{joints_key}[{i}]"), name, &cell.path)?;
             if self.joints[j].mimic.is_some() {
-                return Err(InputError::new(&cell.path, format!("{joints_key}[{i}]"), format!("joint `{name}` mimics another joint in the URDF; drive its leader instead")));
+                return Err(InputError::new(
+                    &cell.path,
+                    format!("{joints_key}[{i}]"),
+                    format!("joint `{name}` mimics another joint in the URDF; drive its leader instead"),
+                ));
             }
         }
         for name in f.robot.hold.keys() {
@@ -191,8 +208,14 @@ impl Robot {
         }
         if self.link_index(&f.robot.tcp.link).is_none() {
             let names: Vec<&str> = self.links.iter().map(|l| l.name.as_str()).collect();
-            let hint = did_you_mean(&f.robot.tcp.link, names.iter().copied()).map(|m| format!(" (did you mean `{m}`?)")).unwrap_or_default();
-            return Err(InputError::new(&cell.path, "robot.tcp.link", format!("the URDF has no link `{}`{hint}", f.robot.tcp.link)));
+            let hint = did_you_mean(&f.robot.tcp.link, names.iter().copied())
+                .map(|m| format!(" (did you mean `{m}`?)"))
+                .unwrap_or_default();
+            return Err(InputError::new(
+                &cell.path,
+                "robot.tcp.link",
+                format!("the URDF has no link `{}`{hint}", f.robot.tcp.link),
+            ));
         }
         if matches!(f.robot.moving_mass, crate::cell::MovingMass::Auto) && self.moved_mass_kg() <= 0.0 {
             return Err(InputError::new(
@@ -216,7 +239,13 @@ fn pose_of(p: &urdf_rs::Pose) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, pi, yaw))
 }
 
-fn build_robot(urdf: &urdf_rs::Robot, path: &Path, dir: &Path, geometry: GeometryKind, budget: u64) -> Result<Robot, InputError> {
+fn build_robot(
+    urdf: &urdf_rs::Robot,
+    path: &Path,
+    dir: &Path,
+    geometry: GeometryKind,
+    budget: u64,
+) -> Result<Robot, InputError> {
     let link_ids: HashMap<&str, usize> = urdf.links.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect();
     let mut joints = Vec::with_capacity(urdf.joints.len());
     for j in &urdf.joints {
@@ -226,17 +255,24 @@ fn build_robot(urdf: &urdf_rs::Robot, path: &Path, dir: &Path, geometry: Geometr
             urdf_rs::JointType::Continuous => JointKind::Continuous,
             urdf_rs::JointType::Prismatic => JointKind::Prismatic,
             ref other => {
-                return Err(InputError::new(path, format!("joint {}", j.name), format!("joint type {other:?} is not supported (fixed, revolute, continuous and prismatic are)")));
+                return Err(InputError::new(
+                    path,
+                    format!("joint {}", j.name),
+                    format!("joint type {other:?} is not supported (fixed, revolute, continuous and prismatic are)"),
+                ));
             }
         };
         let find = |name: &str, role: &str| {
-            link_ids.get(name).copied().ok_or_else(|| InputError::new(path, format!("joint {}", j.name), format!("its {role} link `{name}` does not exist")))
+            link_ids.get(name).copied().ok_or_else(|| {
+                InputError::new(path, format!("joint {}", j.name), format!("its {role} link `{name}` does not exist"))
+            })
         };
         let axis = Vector3::from(j.axis.xyz.0);
         if kind.is_movable() && axis.norm() < 1e-12 {
             return Err(InputError::new(path, format!("joint {}", j.name), "the joint axis is zero"));
         }
-        let limits = (kind == JointKind::Revolute || kind == JointKind::Prismatic).then_some((j.limit.lower, j.limit.upper));
+        let limits =
+            (kind == JointKind::Revolute || kind == JointKind::Prismatic).then_some((j.limit.lower, j.limit.upper));
         joints.push(Joint {
             name: j.name.clone(),
             kind,
@@ -252,9 +288,14 @@ fn build_robot(urdf: &urdf_rs::Robot, path: &Path, dir: &Path, geometry: Geometr
     for (i, j) in urdf.joints.iter().enumerate() {
         if let Some(m) = &j.mimic {
             let leader = joints.iter().position(|x| x.name == m.joint).ok_or_else(|| {
-                InputError::new(path, format!("joint {}", j.name), format!("it mimics `{}`, which does not exist", m.joint))
+                InputError::new(
+                    path,
+                    format!("joint {}", j.name),
+                    format!("it mimics `{}`, which does not exist", m.joint),
+                )
             })?;
-            joints[i].mimic = Some(Mimic { leader, multiplier: m.multiplier.unwrap_or(1.0), offset: m.offset.unwrap_or(0.0) });
+            joints[i].mimic =
+                Some(Mimic { leader, multiplier: m.multiplier.unwrap_or(1.0), offset: m.offset.unwrap_or(0.0) });
         }
     }
     // A mimic chain (a mimic of a mimic) is resolved by following leaders; refuse loops.
@@ -274,7 +315,11 @@ fn build_robot(urdf: &urdf_rs::Robot, path: &Path, dir: &Path, geometry: Geometr
     let mut parent_joint = vec![None; urdf.links.len()];
     for (ji, j) in joints.iter().enumerate() {
         if parent_joint[j.child].is_some() {
-            return Err(InputError::new(path, format!("link {}", urdf.links[j.child].name), "the link is the child of two joints"));
+            return Err(InputError::new(
+                path,
+                format!("link {}", urdf.links[j.child].name),
+                "the link is the child of two joints",
+            ));
         }
         parent_joint[j.child] = Some(ji);
     }
@@ -284,7 +329,11 @@ fn build_robot(urdf: &urdf_rs::Robot, path: &Path, dir: &Path, geometry: Geometr
         [] => return Err(InputError::new(path, "", "the URDF has no root link (its joints form a loop)")),
         many => {
             let names: Vec<&str> = many.iter().map(|&l| urdf.links[l].name.as_str()).collect();
-            return Err(InputError::new(path, "", format!("the URDF has several root links ({}); it must be one tree", names.join(", "))));
+            return Err(InputError::new(
+                path,
+                "",
+                format!("the URDF has several root links ({}); it must be one tree", names.join(", ")),
+            ));
         }
     };
     // Breadth-first from the root gives parents before children.
@@ -321,7 +370,12 @@ fn build_robot(urdf: &urdf_rs::Robot, path: &Path, dir: &Path, geometry: Geometr
                 }
             }
         };
-        links.push(Link { name: l.name.clone(), mass_kg: l.inertial.mass.value.max(0.0), parent_joint: parent_joint[li], surface });
+        links.push(Link {
+            name: l.name.clone(),
+            mass_kg: l.inertial.mass.value.max(0.0),
+            parent_joint: parent_joint[li],
+            surface,
+        });
     }
     Ok(Robot { name: urdf.name.clone(), links, joints, root, order, geometry, warnings })
 }
@@ -333,11 +387,18 @@ fn geometry_elements(l: &urdf_rs::Link, kind: GeometryKind) -> Vec<(urdf_rs::Pos
     }
 }
 
-fn link_surface(elements: &[(urdf_rs::Pose, urdf_rs::Geometry)], dir: &Path, cache: &mut MeshCache, budget: u64) -> Result<TriMesh, String> {
+fn link_surface(
+    elements: &[(urdf_rs::Pose, urdf_rs::Geometry)],
+    dir: &Path,
+    cache: &mut MeshCache,
+    budget: u64,
+) -> Result<TriMesh, String> {
     let mut surface = TriMesh::default();
     for (origin, geom) in elements {
         let pose = pose_of(origin);
-        let positive = |what: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("the {what} must be positive, got {v}")) };
+        let positive = |what: &str, v: f64| {
+            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("the {what} must be positive, got {v}")) }
+        };
         match geom {
             urdf_rs::Geometry::Box { size } => {
                 for v in size.0 {
@@ -381,7 +442,8 @@ fn link_surface(elements: &[(urdf_rs::Pose, urdf_rs::Geometry)], dir: &Path, cac
 /// taken as paths, relative ones against the URDF's folder. No ROS tools are called.
 pub fn resolve_uri(uri: &str, urdf_dir: &Path) -> Result<PathBuf, String> {
     if let Some(rest) = uri.strip_prefix("package://") {
-        let (pkg, sub) = rest.split_once('/').ok_or_else(|| format!("mesh URI `{uri}` names no file inside the package"))?;
+        let (pkg, sub) =
+            rest.split_once('/').ok_or_else(|| format!("mesh URI `{uri}` names no file inside the package"))?;
         let start = urdf_dir.canonicalize().unwrap_or_else(|_| urdf_dir.to_path_buf());
         for d in start.ancestors() {
             let candidate = d.join(pkg).join(sub);
@@ -392,7 +454,10 @@ pub fn resolve_uri(uri: &str, urdf_dir: &Path) -> Result<PathBuf, String> {
                 return Ok(d.join(sub));
             }
         }
-        return Err(format!("mesh `{uri}` not found: looked for `{pkg}/{sub}` in {} and every folder above it", urdf_dir.display()));
+        return Err(format!(
+            "mesh `{uri}` not found: looked for `{pkg}/{sub}` in {} and every folder above it",
+            urdf_dir.display()
+        ));
     }
     let plain = uri.strip_prefix("file://").unwrap_or(uri);
     let p = Path::new(plain);

@@ -69,7 +69,9 @@ impl StoppingModel {
             .iter()
             .map(|j| match (j.kind, j.mimic, spec.joints.get(&j.name)) {
                 (JointKind::Fixed, _, _) | (_, Some(_), _) => Braking::None,
-                (_, None, Some(c)) => Braking::Charted { time_s: c.time_s, angle: c.angle_rad, at_speed: c.at_speed_rad_s },
+                (_, None, Some(c)) => {
+                    Braking::Charted { time_s: c.time_s, angle: c.angle_rad, at_speed: c.at_speed_rad_s }
+                }
                 // Without a URDF velocity limit the fastest charted speed is the
                 // reference: the joint is then taken to brake like the slowest chart.
                 (_, None, None) => Braking::Uncharted { reference_speed: j.velocity_limit.unwrap_or(fastest_chart) },
@@ -193,7 +195,8 @@ impl Scene {
         let n_frames = cell.file.trajectory.frames;
         let times_s = path.frame_times(n_frames);
         let cycle = path.cycle;
-        let frame_dt_s = if cycle { path.duration_s() / n_frames as f64 } else { path.duration_s() / (n_frames - 1) as f64 };
+        let frame_dt_s =
+            if cycle { path.duration_s() / n_frames as f64 } else { path.duration_s() / (n_frames - 1) as f64 };
         let nj = robot.joints.len();
         let nl = robot.links.len();
 
@@ -204,8 +207,20 @@ impl Scene {
             joint_map.fill(&robot, &row, &mut q[t * nj..(t + 1) * nj]);
         }
         let neighbours = |t: usize| -> (Option<usize>, Option<usize>) {
-            let prev = if t > 0 { Some(t - 1) } else if cycle { Some(n_frames - 1) } else { None };
-            let next = if t + 1 < n_frames { Some(t + 1) } else if cycle { Some(0) } else { None };
+            let prev = if t > 0 {
+                Some(t - 1)
+            } else if cycle {
+                Some(n_frames - 1)
+            } else {
+                None
+            };
+            let next = if t + 1 < n_frames {
+                Some(t + 1)
+            } else if cycle {
+                Some(0)
+            } else {
+                None
+            };
             (prev, next)
         };
         let mut qdot = vec![0.0; n_frames * nj];
@@ -220,11 +235,18 @@ impl Scene {
 
         let base = pose_from_spec(&spec.base);
         let mut link_pose = vec![Isometry3::identity(); n_frames * nl];
-        link_pose.par_chunks_mut(nl).enumerate().for_each(|(t, out)| link_poses(&robot, &base, &q[t * nj..(t + 1) * nj], out));
+        link_pose
+            .par_chunks_mut(nl)
+            .enumerate()
+            .for_each(|(t, out)| link_poses(&robot, &base, &q[t * nj..(t + 1) * nj], out));
 
         let points = sample_surface(&robot, spec.surface_points, spec.seed);
         if points.is_empty() {
-            return Err(InputError::new(&cell.path, "robot.geometry", format!("the robot has no {} geometry to sample surface points on", spec.geometry.name())));
+            return Err(InputError::new(
+                &cell.path,
+                "robot.geometry",
+                format!("the robot has no {} geometry to sample surface points on", spec.geometry.name()),
+            ));
         }
         let np = points.len();
         let mut point_pos = vec![Point3::origin(); n_frames * np];
@@ -331,7 +353,13 @@ impl Scene {
     /// samples. Adds to `out`; returns the stop time T_s (s) and the bound of any
     /// point's travel (m). Absurd travels (over [`MAX_STOP_TRAVEL_M`]) are swept
     /// coarsely; [`Scene::build`] refuses them as bad stopping data.
-    pub fn stopping_footprint(&self, t: usize, speed_ratio: f64, scratch: &mut SweepScratch, out: &mut BitGrid) -> (f64, f64) {
+    pub fn stopping_footprint(
+        &self,
+        t: usize,
+        speed_ratio: f64,
+        scratch: &mut SweepScratch,
+        out: &mut BitGrid,
+    ) -> (f64, f64) {
         let q = self.q_at(t);
         let stop_time = self.stopping.stop(&self.robot, q, self.qdot_at(t), speed_ratio, &mut scratch.stopped);
         let poses = self.poses_at(t);
@@ -425,15 +453,17 @@ fn one_sided_differences(
 ) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
     let mut larger = vec![Vector3::zeros(); frames * per_frame];
     let mut smaller = vec![Vector3::zeros(); frames * per_frame];
-    larger.par_chunks_mut(per_frame).zip(smaller.par_chunks_mut(per_frame)).enumerate().for_each(|(t, (big, small))| {
-        let (prev, next) = neighbours(t);
-        for i in 0..per_frame {
-            let here = pos[t * per_frame + i];
-            let back = prev.map(|p| (here - pos[p * per_frame + i]) / dt).unwrap_or_else(Vector3::zeros);
-            let fwd = next.map(|n| (pos[n * per_frame + i] - here) / dt).unwrap_or_else(Vector3::zeros);
-            (big[i], small[i]) = if fwd.norm_squared() > back.norm_squared() { (fwd, back) } else { (back, fwd) };
-        }
-    });
+    larger.par_chunks_mut(per_frame).zip(smaller.par_chunks_mut(per_frame)).enumerate().for_each(
+        |(t, (big, small))| {
+            let (prev, next) = neighbours(t);
+            for i in 0..per_frame {
+                let here = pos[t * per_frame + i];
+                let back = prev.map(|p| (here - pos[p * per_frame + i]) / dt).unwrap_or_else(Vector3::zeros);
+                let fwd = next.map(|n| (pos[n * per_frame + i] - here) / dt).unwrap_or_else(Vector3::zeros);
+                (big[i], small[i]) = if fwd.norm_squared() > back.norm_squared() { (fwd, back) } else { (back, fwd) };
+            }
+        },
+    );
     (larger, smaller)
 }
 
@@ -523,7 +553,13 @@ fn densify(mesh: &TriMesh, spacing: f64, link: u32, out: &mut LinkPoints) {
 }
 
 /// Joint values outside URDF limits are an error unless `allow_out_of_limits`.
-fn check_limits(robot: &Robot, cell: &Cell, map: &JointMap, path: &JointPath, warnings: &mut Vec<String>) -> Result<(), InputError> {
+fn check_limits(
+    robot: &Robot,
+    cell: &Cell,
+    map: &JointMap,
+    path: &JointPath,
+    warnings: &mut Vec<String>,
+) -> Result<(), InputError> {
     let allow = cell.file.robot.allow_out_of_limits;
     let wp = &cell.waypoints;
     let outside = |j: usize, v: f64| robot.joints[j].limits.is_some_and(|(lo, hi)| v < lo - 1e-9 || v > hi + 1e-9);
@@ -549,7 +585,11 @@ fn check_limits(robot: &Robot, cell: &Cell, map: &JointMap, path: &JointPath, wa
     for (k, row) in wp.q.iter().enumerate() {
         for (c, &j) in map.columns.iter().enumerate() {
             if outside(j, row[c]) {
-                let key = if wp.key == "trajectory.csv" { format!("{} (row {})", wp.key, k + 1) } else { format!("{}[{k}]", wp.key) };
+                let key = if wp.key == "trajectory.csv" {
+                    format!("{} (row {})", wp.key, k + 1)
+                } else {
+                    format!("{}[{k}]", wp.key)
+                };
                 report(&wp.source, key, describe(j, row[c]))?;
                 break;
             }
@@ -561,7 +601,11 @@ fn check_limits(robot: &Robot, cell: &Cell, map: &JointMap, path: &JointPath, wa
         path.sample(t, &mut row);
         for (c, &j) in map.columns.iter().enumerate() {
             if outside(j, row[c]) {
-                return report(&cell.path, "trajectory.interpolation".into(), format!("between waypoints at t = {t:.3} s, {}", describe(j, row[c])));
+                return report(
+                    &cell.path,
+                    "trajectory.interpolation".into(),
+                    format!("between waypoints at t = {t:.3} s, {}", describe(j, row[c])),
+                );
             }
         }
     }

@@ -67,7 +67,13 @@ pub fn top_view(cell: &Cell, scene: &Scene, model: &RiskModel, assessment: &Asse
 
 /// The top view with prevention measures drawn on it: fences as thick dark lines,
 /// light curtains as dashed lines, TCP speed zones as rectangles.
-pub fn top_view_with_measures(cell: &Cell, scene: &Scene, model: &RiskModel, assessment: &Assessment, measures: &[Measure]) -> String {
+pub fn top_view_with_measures(
+    cell: &Cell,
+    scene: &Scene,
+    model: &RiskModel,
+    assessment: &Assessment,
+    measures: &[Measure],
+) -> String {
     let view = View { cell, scene, model, assessment, measures };
     let canvas = Canvas::for_grid(&scene.grid, MARGIN_LEFT_PX, MARGIN_TOP_PX);
     let worst = worst_per_cell(scene.grid.len(), &assessment.r_grid);
@@ -909,8 +915,14 @@ fn legend(out: &mut String, x: f64, y: f64, c: &Canvas, v: &View, worst: &[u8]) 
     if !v.measures.is_empty() {
         l.gap();
         l.heading("Prevention measures");
-        l.row(&format!("<path d=\"M0 -4h16\" stroke=\"{FENCE_COLOUR}\" stroke-width=\"4\"/>"), "fence (physical barrier)");
-        l.row(&format!("<path d=\"M0 -4h16\" stroke=\"{CURTAIN_COLOUR}\" stroke-width=\"3\" stroke-dasharray=\"8 4\"/>"), "light curtain (detection barrier)");
+        l.row(
+            &format!("<path d=\"M0 -4h16\" stroke=\"{FENCE_COLOUR}\" stroke-width=\"4\"/>"),
+            "fence (physical barrier)",
+        );
+        l.row(
+            &format!("<path d=\"M0 -4h16\" stroke=\"{CURTAIN_COLOUR}\" stroke-width=\"3\" stroke-dasharray=\"8 4\"/>"),
+            "light curtain (detection barrier)",
+        );
         l.row(
             &format!("<rect width=\"16\" height=\"12\" y=\"-10\" fill=\"{ZONE_COLOUR}\" fill-opacity=\"0.10\" stroke=\"{ZONE_COLOUR}\" stroke-width=\"2\"/>"),
             "TCP speed-monitoring zone",

@@ -70,7 +70,10 @@ fn workspace_sharing_has_the_hazards_an_engineer_expects() {
 #[test]
 fn direct_collaboration_clamps_hands_on_the_shared_table() {
     let r = run(&example("direct-collaboration")).report;
-    assert!(r.hazards.iter().any(|h| h.area == "operator_side" && h.region.id() == "hand" && h.contact == ContactType::QuasiStatic && h.contact_reason.contains("shared_table")));
+    assert!(r.hazards.iter().any(|h| h.area == "operator_side"
+        && h.region.id() == "hand"
+        && h.contact == ContactType::QuasiStatic
+        && h.contact_reason.contains("shared_table")));
 }
 
 #[test]
@@ -91,14 +94,40 @@ fn po_is_a_probability_and_r_grid_matches_hazards() {
 #[test]
 fn json_report_has_the_documented_keys() {
     let path = common::examples().join("workspace-sharing/cell.yaml");
-    let out = Command::new(env!("CARGO_BIN_EXE_riskrl")).args(["assess", "--format", "json"]).arg(&path).output().unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_riskrl")).args(["assess", "--format", "json"]).arg(&path).output().unwrap();
     assert_eq!(out.status.code(), Some(1), "unacceptable risk → exit 1");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
-    for k in ["max_risk", "hazards", "unacceptable", "accepted", "haa_fraction", "cycle_time", "cycle_time_increase", "tcp_volume_time"] {
+    for k in [
+        "max_risk",
+        "hazards",
+        "unacceptable",
+        "accepted",
+        "haa_fraction",
+        "cycle_time",
+        "cycle_time_increase",
+        "tcp_volume_time",
+    ] {
         assert!(v["summary"].get(k).is_some(), "summary.{k}");
     }
     let h = &v["hazards"][0];
-    for k in ["area", "human", "region", "link", "contact", "contact_reason", "frames", "time", "speed_mps", "permissible_mps", "severity", "exposure", "probability", "avoidance", "risk"] {
+    for k in [
+        "area",
+        "human",
+        "region",
+        "link",
+        "contact",
+        "contact_reason",
+        "frames",
+        "time",
+        "speed_mps",
+        "permissible_mps",
+        "severity",
+        "exposure",
+        "probability",
+        "avoidance",
+        "risk",
+    ] {
         assert!(h.get(k).is_some(), "hazards[0].{k}");
     }
     assert!(v["measures"].is_array());
@@ -141,10 +170,16 @@ proptest! {
 
 /// The UR5e test cell with its station moved to x ∈ [x0, x0 + 0.4].
 fn station_at(x0: f64) -> Cell {
-    let yaml = common::ur5e_cell_yaml().replace("size: [3.0, 3.0]", "size: [4.0, 3.0]").replace(
-        "[[0.3, 0.5], [0.9, 0.5], [0.9, 1.0], [0.3, 1.0]]",
-        &format!("[[{x0}, -0.3], [{}, -0.3], [{}, 0.3], [{x0}, 0.3]]", x0 + 0.4, x0 + 0.4),
-    ).replace("{ name: table, box: { min: [0.3, -0.4, 0.0], max: [0.9, 0.4, 0.8] } }", "{ name: table, box: { min: [-1.4, -1.45, 0.0], max: [-1.3, -1.35, 0.8] } }");
+    let yaml = common::ur5e_cell_yaml()
+        .replace("size: [3.0, 3.0]", "size: [4.0, 3.0]")
+        .replace(
+            "[[0.3, 0.5], [0.9, 0.5], [0.9, 1.0], [0.3, 1.0]]",
+            &format!("[[{x0}, -0.3], [{}, -0.3], [{}, 0.3], [{x0}, 0.3]]", x0 + 0.4, x0 + 0.4),
+        )
+        .replace(
+            "{ name: table, box: { min: [0.3, -0.4, 0.0], max: [0.9, 0.4, 0.8] } }",
+            "{ name: table, box: { min: [-1.4, -1.45, 0.0], max: [-1.3, -1.35, 0.8] } }",
+        );
     Cell::from_yaml(&yaml, &common::scratch_dir("station").join("cell.yaml")).unwrap()
 }
 
@@ -185,10 +220,15 @@ fn limits_cli_golden_values() {
     let skull = v["regions"].as_array().unwrap().iter().find(|r| r["id"] == "skull").unwrap();
     assert!(skull["transient_mps"].is_null());
     // domain-facts §2.1 case A and D, and the 100 mm floor.
-    let d = |t: &str, r: &str| cli(&["limits", "--stop-time", t, "--resolution", r, "--json"])["iso13855"]["min_distance_m"].as_f64().unwrap();
+    let d = |t: &str, r: &str| {
+        cli(&["limits", "--stop-time", t, "--resolution", r, "--json"])["iso13855"]["min_distance_m"].as_f64().unwrap()
+    };
     assert!((d("0.32", "0.014") - 0.512).abs() < 1e-9);
     assert!((d("0.30", "0.040") - 0.688).abs() < 1e-9);
     assert!((d("0.01", "0.014") - 0.100).abs() < 1e-9);
-    let refused = Command::new(env!("CARGO_BIN_EXE_riskrl")).args(["limits", "--stop-time", "0.3", "--resolution", "0.014", "--edition", "2024"]).output().unwrap();
+    let refused = Command::new(env!("CARGO_BIN_EXE_riskrl"))
+        .args(["limits", "--stop-time", "0.3", "--resolution", "0.014", "--edition", "2024"])
+        .output()
+        .unwrap();
     assert_eq!(refused.status.code(), Some(2));
 }

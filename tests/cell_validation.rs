@@ -25,41 +25,161 @@ fn cases() -> Vec<Case> {
     let xacro = common::shared().join("robots/ur5e/xacro_source/urdf/ur.urdf.xacro");
     vec![
         case("YAML syntax", "grid: {", "grid: {{", &["not valid YAML", "line"]),
-        case("unknown key with hint", "surface_points: 800", "surface_point: 800", &["robot.surface_point", "did you mean `surface_points`"]),
+        case(
+            "unknown key with hint",
+            "surface_points: 800",
+            "surface_point: 800",
+            &["robot.surface_point", "did you mean `surface_points`"],
+        ),
         case("schema version", "riskrl: 1", "riskrl: 2", &["`riskrl`", "version 2"]),
         case("missing key", "  payload: 2.0\n", "", &["`robot`", "payload"]),
         case("missing URDF", "ur5e/ur5e.urdf", "ur5e/nope.urdf", &["robot.urdf", "cannot read"]),
-        case("xacro instead of URDF", "urdf: /", format!("urdf: {}\n  # was: /", xacro.display()), &["robot.urdf", "xacro"]),
-        case("trajectory joint not in URDF", "wrist_2_joint, wrist_3_joint]", "wrist_2_joint, wrist_3_jiont]", &["trajectory.joints[5]", "no joint `wrist_3_jiont`", "did you mean `wrist_3_joint`"]),
-        case("fixed joint in trajectory", "wrist_2_joint, wrist_3_joint]", "wrist_2_joint, wrist_3-flange]", &["trajectory.joints[5]", "fixed"]),
-        case("row of the wrong width", "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]", "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57]", &["trajectory.waypoints[1]", "expected 7"]),
-        case("times not increasing", "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]", "[0.0, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]", &["trajectory.waypoints[1]", "does not increase"]),
+        case(
+            "xacro instead of URDF",
+            "urdf: /",
+            format!("urdf: {}\n  # was: /", xacro.display()),
+            &["robot.urdf", "xacro"],
+        ),
+        case(
+            "trajectory joint not in URDF",
+            "wrist_2_joint, wrist_3_joint]",
+            "wrist_2_joint, wrist_3_jiont]",
+            &["trajectory.joints[5]", "no joint `wrist_3_jiont`", "did you mean `wrist_3_joint`"],
+        ),
+        case(
+            "fixed joint in trajectory",
+            "wrist_2_joint, wrist_3_joint]",
+            "wrist_2_joint, wrist_3-flange]",
+            &["trajectory.joints[5]", "fixed"],
+        ),
+        case(
+            "row of the wrong width",
+            "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]",
+            "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57]",
+            &["trajectory.waypoints[1]", "expected 7"],
+        ),
+        case(
+            "times not increasing",
+            "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]",
+            "[0.0, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]",
+            &["trajectory.waypoints[1]", "does not increase"],
+        ),
         case("NaN", "payload: 2.0", "payload: .nan", &["robot.payload", "NaN"]),
         case("infinity in a list", "origin: [-1.5, -1.5]", "origin: [-1.5, .inf]", &["grid.origin[1]", "infinity"]),
-        case("joint outside URDF limits", "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]", "[1.5, 1.2, -1.2, 3.5, -1.6, -1.57, 0.0]", &["trajectory.waypoints[1]", "elbow_joint", "outside its URDF limits", "allow_out_of_limits"]),
-        case("polygon with 2 points", "[[0.3, 0.5], [0.9, 0.5], [0.9, 1.0], [0.3, 1.0]]", "[[0.3, 0.5], [0.9, 0.5]]", &["areas[0].polygon", "at least 3 points"]),
-        case("self-intersecting polygon", "[[0.3, 0.5], [0.9, 0.5], [0.9, 1.0], [0.3, 1.0]]", "[[0.3, 0.5], [0.9, 1.0], [0.9, 0.5], [0.3, 1.0]]", &["areas[0].polygon", "intersects itself"]),
-        case("area outside the grid", "[[-1.5, 1.2], [1.5, 1.2], [1.5, 1.5], [-1.5, 1.5]]", "[[-1.5, 1.2], [1.5, 1.2], [1.5, 1.6], [-1.5, 1.6]]", &["areas[1].polygon", "outside the grid"]),
-        case("component outside the grid", "center: [-1.0, 1.0]", "center: [-1.45, 1.0]", &["components[1]", "outside the grid"]),
-        case("unknown human type", "human: operator", "human: operater", &["areas[0].human", "did you mean `operator`"]),
+        case(
+            "joint outside URDF limits",
+            "[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]",
+            "[1.5, 1.2, -1.2, 3.5, -1.6, -1.57, 0.0]",
+            &["trajectory.waypoints[1]", "elbow_joint", "outside its URDF limits", "allow_out_of_limits"],
+        ),
+        case(
+            "polygon with 2 points",
+            "[[0.3, 0.5], [0.9, 0.5], [0.9, 1.0], [0.3, 1.0]]",
+            "[[0.3, 0.5], [0.9, 0.5]]",
+            &["areas[0].polygon", "at least 3 points"],
+        ),
+        case(
+            "self-intersecting polygon",
+            "[[0.3, 0.5], [0.9, 0.5], [0.9, 1.0], [0.3, 1.0]]",
+            "[[0.3, 0.5], [0.9, 1.0], [0.9, 0.5], [0.3, 1.0]]",
+            &["areas[0].polygon", "intersects itself"],
+        ),
+        case(
+            "area outside the grid",
+            "[[-1.5, 1.2], [1.5, 1.2], [1.5, 1.5], [-1.5, 1.5]]",
+            "[[-1.5, 1.2], [1.5, 1.2], [1.5, 1.6], [-1.5, 1.6]]",
+            &["areas[1].polygon", "outside the grid"],
+        ),
+        case(
+            "component outside the grid",
+            "center: [-1.0, 1.0]",
+            "center: [-1.45, 1.0]",
+            &["components[1]", "outside the grid"],
+        ),
+        case(
+            "unknown human type",
+            "human: operator",
+            "human: operater",
+            &["areas[0].human", "did you mean `operator`"],
+        ),
         case("grid not whole cells", "cell: 0.05", "cell: 0.07", &["grid.size[0]", "whole number"]),
         case("frames over budget", "frames: 20", "frames: 5000", &["trajectory.frames", "budget"]),
-        case("surface points over budget", "surface_points: 800", "surface_points: 200000", &["robot.surface_points", "budget"]),
+        case(
+            "surface points over budget",
+            "surface_points: 800",
+            "surface_points: 200000",
+            &["robot.surface_points", "budget"],
+        ),
         case("grid over budget", "cell: 0.05", "cell: 0.001", &["`grid`", "budget"]),
         case("TCP link unknown", "link: tool0", "link: tool9", &["robot.tcp.link", "tool9", "did you mean `tool0`"]),
-        case("held joint unknown", "  surface_points", "  hold: { finger_joint: 0.0 }\n  surface_points", &["robot.hold.finger_joint", "no joint"]),
-        case("stopping joint unknown", "      elbow_joint:  ", "      elbw_joint:  ", &["robot.stopping.joints.elbw_joint", "did you mean `elbow_joint`"]),
-        case("unknown exposure", "exposure: hourly", "exposure: hourlly", &["areas[0].exposure", "did you mean `hourly`"]),
-        case("acceptable level over 5", "mandatory_access:", "risk: { acceptable: 7 }\nmandatory_access:", &["risk.acceptable", "0 to 5"]),
-        case("box min above max", "max: [0.9, 0.4, 0.8]", "max: [0.9, 0.4, -0.1]", &["components[0].box", "min must be below max"]),
-        case("component with two shapes", "{ name: table, box:", "{ name: table, cylinder: { center: [0, 0], radius: 0.1, height: 1 }, box:", &["components[0]", "exactly one shape"]),
+        case(
+            "held joint unknown",
+            "  surface_points",
+            "  hold: { finger_joint: 0.0 }\n  surface_points",
+            &["robot.hold.finger_joint", "no joint"],
+        ),
+        case(
+            "stopping joint unknown",
+            "      elbow_joint:  ",
+            "      elbw_joint:  ",
+            &["robot.stopping.joints.elbw_joint", "did you mean `elbow_joint`"],
+        ),
+        case(
+            "unknown exposure",
+            "exposure: hourly",
+            "exposure: hourlly",
+            &["areas[0].exposure", "did you mean `hourly`"],
+        ),
+        case(
+            "acceptable level over 5",
+            "mandatory_access:",
+            "risk: { acceptable: 7 }\nmandatory_access:",
+            &["risk.acceptable", "0 to 5"],
+        ),
+        case(
+            "box min above max",
+            "max: [0.9, 0.4, 0.8]",
+            "max: [0.9, 0.4, -0.1]",
+            &["components[0].box", "min must be below max"],
+        ),
+        case(
+            "component with two shapes",
+            "{ name: table, box:",
+            "{ name: table, cylinder: { center: [0, 0], radius: 0.1, height: 1 }, box:",
+            &["components[0]", "exactly one shape"],
+        ),
         case("negative clearance", "clearance: 0.25", "clearance: -0.25", &["humans.clearance", "greater than 0"]),
         case("empty time window", "during: [0.0, 3.0]", "during: [2.0, 1.0]", &["areas[1].during", "empty"]),
-        case("unknown interpolation", "interpolation: linear", "interpolation: spline", &["trajectory.interpolation", "spline"]),
-        case("missing trajectory CSV", "  waypoints:\n", "  csv: missing.csv\n  waypoints:\n", &["trajectory", "not both"]),
-        case("mandatory access outside the grid", "[[1.0, -0.3], [1.3, -0.3], [1.3, 0.3], [1.0, 0.3]]", "[[1.0, -0.3], [1.7, -0.3], [1.7, 0.3], [1.0, 0.3]]", &["mandatory_access[0].polygon", "outside the grid"]),
-        case("mesh files over budget", "mandatory_access:", "budget: { max_mesh_bytes: 1000 }\nmandatory_access:", &["budget.max_mesh_bytes"]),
-        case("no charted stopping joint", "    joints:\n      shoulder_pan_joint:  { time: 0.244, angle: 0.31, at_speed: 3.14 }\n      shoulder_lift_joint: { time: 0.530, angle: 0.70, at_speed: 3.14 }\n      elbow_joint:         { time: 0.164, angle: 0.22, at_speed: 3.14 }\n", "    joints: {}\n", &["robot.stopping.joints", "at least one"]),
+        case(
+            "unknown interpolation",
+            "interpolation: linear",
+            "interpolation: spline",
+            &["trajectory.interpolation", "spline"],
+        ),
+        case(
+            "missing trajectory CSV",
+            "  waypoints:\n",
+            "  csv: missing.csv\n  waypoints:\n",
+            &["trajectory", "not both"],
+        ),
+        case(
+            "mandatory access outside the grid",
+            "[[1.0, -0.3], [1.3, -0.3], [1.3, 0.3], [1.0, 0.3]]",
+            "[[1.0, -0.3], [1.7, -0.3], [1.7, 0.3], [1.0, 0.3]]",
+            &["mandatory_access[0].polygon", "outside the grid"],
+        ),
+        case(
+            "mesh files over budget",
+            "mandatory_access:",
+            "budget: { max_mesh_bytes: 1000 }\nmandatory_access:",
+            &["budget.max_mesh_bytes"],
+        ),
+        case(
+            "no charted stopping joint",
+            "    joints:\n      shoulder_pan_joint:  { time: 0.244, angle: 0.31, at_speed: 3.14 }\n      shoulder_lift_joint: { time: 0.530, angle: 0.70, at_speed: 3.14 }\n      elbow_joint:         { time: 0.164, angle: 0.22, at_speed: 3.14 }\n",
+            "    joints: {}\n",
+            &["robot.stopping.joints", "at least one"],
+        ),
     ]
 }
 
@@ -79,7 +199,8 @@ fn broken_cells_exit_2_naming_file_and_key() {
         assert!(out.stdout.is_empty(), "case `{}` wrote a partial report", c.what);
         assert!(!stderr.contains("panicked"), "case `{}` panicked: {stderr}", c.what);
         assert_eq!(stderr.trim().lines().count(), 1, "case `{}`: one message, got {stderr}", c.what);
-        let names_file = stderr.contains(&*path.to_string_lossy()) || stderr.contains(".urdf") || stderr.contains(".xacro");
+        let names_file =
+            stderr.contains(&*path.to_string_lossy()) || stderr.contains(".urdf") || stderr.contains(".xacro");
         assert!(names_file, "case `{}` does not name the file: {stderr}", c.what);
         for e in c.expect {
             assert!(stderr.contains(e), "case `{}`: expected `{e}` in: {stderr}", c.what);
@@ -112,7 +233,10 @@ fn panda_without_masses_needs_a_moving_mass() {
         .replace("shoulder_pan_joint:  {", "panda_joint1: {")
         .replace("shoulder_lift_joint: {", "panda_joint2: {")
         .replace("elbow_joint:         {", "panda_joint3: {")
-        .replace("[shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]", "[panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6]")
+        .replace(
+            "[shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]",
+            "[panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6]",
+        )
         .replace("-1.57, 1.57, -1.57, -1.57, 0.0]", "-0.5, 0.0, -1.57, 0.0, 1.57]")
         .replace("[1.5, 1.2, -1.2, 1.3, -1.6, -1.57, 0.0]", "[1.5, 0.8, -0.3, 0.2, -1.8, 0.1, 1.6]");
     let path = common::write_cell("panda_auto", &yaml);
@@ -134,7 +258,9 @@ enum Mutation {
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
-    let awkward = prop::sample::select(vec!["0", "-1", "1e9", "-1e-9", "1e300", ".nan", "-.inf", "3.5", "0.0001", "\"x\"", "[]", "~"]);
+    let awkward = prop::sample::select(vec![
+        "0", "-1", "1e9", "-1e-9", "1e300", ".nan", "-.inf", "3.5", "0.0001", "\"x\"", "[]", "~",
+    ]);
     prop_oneof![
         (0usize..400, awkward).prop_map(|(nth, value)| Mutation::Number { nth, value }),
         (0usize..80).prop_map(Mutation::DropLine),
@@ -148,7 +274,8 @@ fn apply(text: &str, m: &Mutation) -> String {
             let bytes = text.as_bytes();
             let mut starts = Vec::new();
             for i in 0..bytes.len() {
-                let starts_number = (bytes[i].is_ascii_digit() || bytes[i] == b'-') && (i == 0 || b" [,:".contains(&bytes[i - 1]));
+                let starts_number =
+                    (bytes[i].is_ascii_digit() || bytes[i] == b'-') && (i == 0 || b" [,:".contains(&bytes[i - 1]));
                 if starts_number {
                     starts.push(i);
                 }
@@ -165,7 +292,11 @@ fn apply(text: &str, m: &Mutation) -> String {
         Mutation::Cut { at, len } => {
             let at = at % text.len();
             let end = (at + len).min(text.len());
-            if text.is_char_boundary(at) && text.is_char_boundary(end) { format!("{}{}", &text[..at], &text[end..]) } else { text.to_string() }
+            if text.is_char_boundary(at) && text.is_char_boundary(end) {
+                format!("{}{}", &text[..at], &text[end..])
+            } else {
+                text.to_string()
+            }
         }
     }
 }
@@ -188,8 +319,14 @@ proptest! {
 
 #[test]
 fn light_curtain_settings_the_calculator_refuses_are_refused_at_load() {
-    for (setting, key) in [("iso13855: 2024", "measures.detection_barrier.iso13855"), ("resolution: 0.09", "measures.detection_barrier.resolution")] {
-        let yaml = common::ur5e_cell_yaml().replace("mandatory_access:", &format!("measures: {{ detection_barrier: {{ {setting} }} }}\nmandatory_access:"));
+    for (setting, key) in [
+        ("iso13855: 2024", "measures.detection_barrier.iso13855"),
+        ("resolution: 0.09", "measures.detection_barrier.resolution"),
+    ] {
+        let yaml = common::ur5e_cell_yaml().replace(
+            "mandatory_access:",
+            &format!("measures: {{ detection_barrier: {{ {setting} }} }}\nmandatory_access:"),
+        );
         let err = Cell::from_yaml(&yaml, &common::scratch_dir("curtain_settings").join("cell.yaml")).unwrap_err();
         assert_eq!(err.key, key, "{err}");
     }

@@ -122,7 +122,8 @@ fn vectorised_steps_are_deterministic() {
         let mut v = VecEnv::new(spec.clone(), 4);
         let mut rng = SplitMix64::new(3);
         let mut rewards = Vec::new();
-        let mut out = vec![Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false }; 4];
+        let mut out =
+            vec![Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false }; 4];
         for _ in 0..30 {
             let actions: Vec<Action> = v.envs.iter().map(|e| random_action(e, &mut rng)).collect();
             v.step(&actions, &mut out);

@@ -24,7 +24,9 @@ fn every_reference_pose_matches_to_a_micrometre() {
         let given: Vec<f64> = r["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
         // The reference lists the independent movable joints in URDF order; the rest stay 0.
         let mut q = vec![0.0; robot.joints.len()];
-        let independent: Vec<usize> = (0..robot.joints.len()).filter(|&j| robot.joints[j].kind.is_movable() && robot.joints[j].mimic.is_none()).collect();
+        let independent: Vec<usize> = (0..robot.joints.len())
+            .filter(|&j| robot.joints[j].kind.is_movable() && robot.joints[j].mimic.is_none())
+            .collect();
         for (k, v) in given.iter().enumerate() {
             q[independent[k]] = *v;
         }
@@ -36,11 +38,26 @@ fn every_reference_pose_matches_to_a_micrometre() {
         let rel = base.inverse() * frame;
         let xyz: Vec<f64> = r["xyz"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
         for k in 0..3 {
-            assert!((rel.translation.vector[k] - xyz[k]).abs() < 1e-6, "{} {} {}: axis {k}: {} vs {}", r["robot"], r["config"], r["frame"], rel.translation.vector[k], xyz[k]);
+            assert!(
+                (rel.translation.vector[k] - xyz[k]).abs() < 1e-6,
+                "{} {} {}: axis {k}: {} vs {}",
+                r["robot"],
+                r["config"],
+                r["frame"],
+                rel.translation.vector[k],
+                xyz[k]
+            );
         }
         let qv: Vec<f64> = r["quat_xyzw"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
         let want = UnitQuaternion::from_quaternion(Quaternion::new(qv[3], qv[0], qv[1], qv[2]));
-        assert!(rel.rotation.angle_to(&want) < 2e-6, "{} {} {}: rotation off by {}", r["robot"], r["config"], r["frame"], rel.rotation.angle_to(&want));
+        assert!(
+            rel.rotation.angle_to(&want) < 2e-6,
+            "{} {} {}: rotation off by {}",
+            r["robot"],
+            r["config"],
+            r["frame"],
+            rel.rotation.angle_to(&want)
+        );
         checked += 1;
     }
     assert_eq!(checked, results.len());

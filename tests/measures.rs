@@ -28,7 +28,8 @@ fn shipped_measures_are_verified() {
             .arg(dir.join("cell.yaml"))
             .output()
             .unwrap();
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{name}: {e}: {}", String::from_utf8_lossy(&out.stderr)));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("{name}: {e}: {}", String::from_utf8_lossy(&out.stderr)));
         assert_eq!(out.status.code(), Some(0), "{name}: {}", serde_json::to_string_pretty(&v["checks"]).unwrap());
         assert_eq!(v["summary"]["accepted"], true);
         assert_eq!(v["before"]["accepted"], false, "{name}: the example must need measures");
@@ -77,7 +78,9 @@ fn a_fence_across_the_robot_path_is_hit() {
 fn fencing_off_the_mandatory_area_fails_the_check() {
     let (cell, scene, model) = example("workspace-sharing");
     // Around the unloading area inside the station (x 1.15..1.45, y -0.35..0.35).
-    let ring = Measure::PhysicalBarrier(PhysicalBarrier { points: vec![[1.1, -0.4], [1.5, -0.4], [1.5, 0.4], [1.1, 0.4], [1.1, -0.4]] });
+    let ring = Measure::PhysicalBarrier(PhysicalBarrier {
+        points: vec![[1.1, -0.4], [1.5, -0.4], [1.5, 0.4], [1.1, 0.4], [1.1, -0.4]],
+    });
     let applied = apply_measures(&cell, &scene, &model, &[ring]);
     assert!(!applied.assessment.mhaa_blocked.is_empty());
 }
@@ -85,7 +88,8 @@ fn fencing_off_the_mandatory_area_fails_the_check() {
 #[test]
 fn a_curtain_closer_than_s_is_ineffective_and_a_far_one_is_effective() {
     let (cell, scene, model) = example("direct-collaboration");
-    let near = Measure::DetectionBarrier(DetectionBarrier { points: vec![[1.02, -0.6], [1.02, 0.6]], active_s: [0.0, 6.0] });
+    let near =
+        Measure::DetectionBarrier(DetectionBarrier { points: vec![[1.02, -0.6], [1.02, 0.6]], active_s: [0.0, 6.0] });
     let a = apply_measures(&cell, &scene, &model, &[near]);
     let c = &a.curtains[0];
     assert!(!c.frames.is_empty());
@@ -97,13 +101,17 @@ fn a_curtain_closer_than_s_is_ineffective_and_a_far_one_is_effective() {
     assert!(a.checks(0.1).iter().any(|ch| ch.id == "detection_barriers_effective" && !ch.passed));
     // Across the whole cell along the aisle's edge, 1 m from the table: far enough from
     // the stopping robot at every frame, so it stops reach from the aisle behind it.
-    let far = Measure::DetectionBarrier(DetectionBarrier { points: vec![[-1.6, -1.0], [1.6, -1.0]], active_s: [0.0, 6.0] });
+    let far =
+        Measure::DetectionBarrier(DetectionBarrier { points: vec![[-1.6, -1.0], [1.6, -1.0]], active_s: [0.0, 6.0] });
     let b = apply_measures(&cell, &scene, &model, &[far]);
     assert!(b.curtains[0].effective_in_window());
-    let aisle = |a: &riskrl::measures::Applied| a.assessment.hazards.iter().filter(|h| model.areas[h.area].name == "aisle").count();
+    let aisle = |a: &riskrl::measures::Applied| {
+        a.assessment.hazards.iter().filter(|h| model.areas[h.area].name == "aisle").count()
+    };
     assert_eq!(aisle(&b), 0, "reach stops at an effective curtain");
     // Inside the aisle, people between it and the robot are still within reach.
-    let inside = Measure::DetectionBarrier(DetectionBarrier { points: vec![[-1.6, -1.3], [1.6, -1.3]], active_s: [0.0, 6.0] });
+    let inside =
+        Measure::DetectionBarrier(DetectionBarrier { points: vec![[-1.6, -1.3], [1.6, -1.3]], active_s: [0.0, 6.0] });
     let c = apply_measures(&cell, &scene, &model, &[inside]);
     assert!(c.curtains[0].effective_in_window() && aisle(&c) > 0);
 }
@@ -153,18 +161,33 @@ fn broken_measures_files_exit_2() {
         ("riskrl: 1\nmeasures:\n  - fence: { points: [[0, 0], [1, 0]] }\n", "measures[0]"),
         ("riskrl: 1\nmeasures:\n  - physical_barrier: { points: [[0, 0]] }\n", "measures[0].physical_barrier.points"),
         ("riskrl: 1\nmeasures:\n  - physical_barrier: { points: [[0, 0], [9, 0]] }\n", "leaves the grid"),
-        ("riskrl: 1\nmeasures:\n  - detection_barrier: { points: [[0, 1], [1, 1]], active: [3.0, 2.0] }\n", "measures[0].detection_barrier.active"),
+        (
+            "riskrl: 1\nmeasures:\n  - detection_barrier: { points: [[0, 1], [1, 1]], active: [3.0, 2.0] }\n",
+            "measures[0].detection_barrier.active",
+        ),
         ("riskrl: 1\nmeasures:\n  - detection_barrier: { points: [[0, 1], [1, 1]] }\n", "active"),
         ("riskrl: 1\nmeasures:\n  - tcp_zone: { min: [0, 0, 1], max: [1, 1, 0.5] }\n", "min must be below max"),
         ("riskrl: 1\nmeasures:\n  - tcp_zone: { min: [0, 0, .nan], max: [1, 1, 1] }\n", "NaN"),
-        ("riskrl: 1\nmeasures:\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1], actve: [0, 1] }\n", "did you mean `active`"),
+        (
+            "riskrl: 1\nmeasures:\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1], actve: [0, 1] }\n",
+            "did you mean `active`",
+        ),
         ("riskrl: 2\nmeasures: []\n", "version"),
-        ("riskrl: 1\nmeasures:\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1] }\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1] }\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1] }\n", "max_zones"),
+        (
+            "riskrl: 1\nmeasures:\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1] }\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1] }\n  - tcp_zone: { min: [0, 0, 0], max: [1, 1, 1] }\n",
+            "max_zones",
+        ),
     ];
     for (i, (text, expect)) in cases.iter().enumerate() {
         let path = common::scratch_dir(&format!("measures_{i}")).join("m.yaml");
         std::fs::write(&path, text).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_riskrl")).arg("verify").arg(&cell).arg("--measures").arg(&path).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_riskrl"))
+            .arg("verify")
+            .arg(&cell)
+            .arg("--measures")
+            .arg(&path)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "case {i}: {err}");
         assert!(out.stdout.is_empty());

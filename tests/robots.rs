@@ -16,7 +16,15 @@ fn ur5e_collision_stl_and_visual_collada_load_for_every_link() {
     let col = load("ur5e/ur5e.urdf", GeometryKind::Collision);
     let vis = load("ur5e/ur5e.urdf", GeometryKind::Visual);
     assert!(col.warnings.is_empty() && vis.warnings.is_empty(), "{:?} {:?}", col.warnings, vis.warnings);
-    for name in ["base_link_inertia", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"] {
+    for name in [
+        "base_link_inertia",
+        "shoulder_link",
+        "upper_arm_link",
+        "forearm_link",
+        "wrist_1_link",
+        "wrist_2_link",
+        "wrist_3_link",
+    ] {
         let (c, v) = (&col.links[col.link_index(name).unwrap()], &vis.links[vis.link_index(name).unwrap()]);
         let (ac, av) = (c.surface.area(), v.surface.area());
         assert!(ac > 0.005 && av > 0.005, "{name}: areas {ac} {av}");
@@ -24,10 +32,17 @@ fn ur5e_collision_stl_and_visual_collada_load_for_every_link() {
         assert!(av / ac > 0.5 && av / ac < 2.0, "{name}: visual {av} m² vs collision {ac} m²");
         // Both are placed in the link frame: their bounding boxes agree within 5 mm.
         let bounds = |m: &riskrl::mesh::TriMesh| {
-            m.vertices.iter().fold((nalgebra::Vector3::repeat(f64::MAX), nalgebra::Vector3::repeat(f64::MIN)), |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)))
+            m.vertices
+                .iter()
+                .fold((nalgebra::Vector3::repeat(f64::MAX), nalgebra::Vector3::repeat(f64::MIN)), |(lo, hi), p| {
+                    (lo.inf(&p.coords), hi.sup(&p.coords))
+                })
         };
         let ((cl, ch), (vl, vh)) = (bounds(&c.surface), bounds(&v.surface));
-        assert!((cl - vl).amax() < 0.005 && (ch - vh).amax() < 0.005, "{name}: collision {cl:?}..{ch:?} vs visual {vl:?}..{vh:?}");
+        assert!(
+            (cl - vl).amax() < 0.005 && (ch - vh).amax() < 0.005,
+            "{name}: collision {cl:?}..{ch:?} vs visual {vl:?}..{vh:?}"
+        );
     }
     assert!((col.moved_mass_kg() - 17.7).abs() < 1e-9);
     assert_eq!(col.movable_joint_names().len(), 6);
@@ -86,7 +101,10 @@ fn package_uris_search_upward() {
     let deeper = dir.join("ur_description/meshes");
     assert!(resolve_uri("package://ur_description/meshes/ur5e/collision/base.stl", &deeper).is_ok());
     // A URDF kept inside its package: `package://<pkg>/...` where a folder is named <pkg>.
-    assert!(resolve_uri("package://ur_description/meshes/ur5e/collision/base.stl", &dir.join("ur_description/config")).is_ok());
+    assert!(
+        resolve_uri("package://ur_description/meshes/ur5e/collision/base.stl", &dir.join("ur_description/config"))
+            .is_ok()
+    );
     // The bare form: `package://meshes/...` relative to a folder holding `meshes/`.
     assert!(resolve_uri("package://meshes/ur5e/collision/base.stl", &dir.join("ur_description")).is_ok());
     let missing = resolve_uri("package://nope/x.stl", &dir).unwrap_err();
@@ -118,11 +136,21 @@ fn broken_mesh_is_an_error_naming_the_file_unless_the_other_kind_loads() {
 fn mesh_scale_is_applied() {
     let d = common::scratch_dir("mesh_scale");
     let stl = common::shared().join("robots/ur5e/ur_description/meshes/ur5e/collision/base.stl");
-    let plain = format!(r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{}"/></geometry></collision></link></robot>"#, stl.display());
-    let scaled = format!(r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{}" scale="2 2 2"/></geometry></collision></link></robot>"#, stl.display());
+    let plain = format!(
+        r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{}"/></geometry></collision></link></robot>"#,
+        stl.display()
+    );
+    let scaled = format!(
+        r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{}" scale="2 2 2"/></geometry></collision></link></robot>"#,
+        stl.display()
+    );
     std::fs::write(d.join("p.urdf"), plain).unwrap();
     std::fs::write(d.join("s.urdf"), scaled).unwrap();
-    let a = Robot::from_urdf_file(&d.join("p.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap().links[0].surface.area();
-    let b = Robot::from_urdf_file(&d.join("s.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap().links[0].surface.area();
+    let a = Robot::from_urdf_file(&d.join("p.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap().links[0]
+        .surface
+        .area();
+    let b = Robot::from_urdf_file(&d.join("s.urdf"), GeometryKind::Collision, u64::MAX, &d).unwrap().links[0]
+        .surface
+        .area();
     assert!((b / a - 4.0).abs() < 1e-6);
 }
