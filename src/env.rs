@@ -13,7 +13,7 @@ use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::measures::{
     Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures,
-    apply_measures_cached, barrier_cells, validate_measure,
+    Refusal, apply_measures_cached, barrier_cells, quick_refusal, validate_measure,
 };
 use crate::risk::{FloorCache, RiskModel};
 use crate::robot::Robot;
@@ -396,6 +396,12 @@ impl Env {
         };
         if validate_measure(&measure, &spec.cell).is_err() {
             return reject(self, outcome, |r| &mut r.invalid_geometry);
+        }
+        match quick_refusal(&spec.cell, &spec.scene, &spec.model, &self.measures, &measure) {
+            Some(Refusal::BarrierHit) => return reject(self, outcome, |r| &mut r.barrier_hit),
+            Some(Refusal::CurtainIneffective) => return reject(self, outcome, |r| &mut r.curtain_ineffective),
+            Some(Refusal::MhaaBlocked) => return reject(self, outcome, |r| &mut r.mhaa_blocked),
+            None => {}
         }
         let mut trial = self.measures.clone();
         trial.push(measure);

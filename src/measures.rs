@@ -350,9 +350,7 @@ pub fn apply_measures_cached(
                 devices.physical_barrier.height_m,
                 devices.physical_barrier.thickness_m,
             );
-            if let Some(frame) =
-                (0..n).find(|&t| robot_below(scene, t, devices.physical_barrier.height_m).intersects(&cells))
-            {
+            if let Some(frame) = first_hit(scene, &cells, devices.physical_barrier.height_m) {
                 barrier_hits.push(BarrierHit { measure: i, frame });
             }
         }
@@ -474,7 +472,6 @@ fn conditions_at(
 ) -> (Conditions, Vec<CurtainStatus>) {
     let grid = &scene.grid;
     let n = scene.frames();
-    let db = &cell.file.measures.detection_barrier;
     let mut stop_time_s = scene.stop_time_s.clone();
     let mut sro = scene.sro.clone();
     let mut scratch = SweepScratch::new(scene);
@@ -503,26 +500,85 @@ fn conditions_at(
             if !in_window(Some(b.active_s), scene.times_s[t]) {
                 continue;
             }
-            let stop = db.response_time_s + db.switching_time_s + stop_time_s[t];
-            // The cell's curtain settings were checked against the calculator when the
-            // cell was loaded, so a refusal cannot happen here; were it to, the curtain
-            // would count as ineffective, the safe side.
-            let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855)
-                .map(|d| d.min_distance_m)
-                .unwrap_or(f64::INFINITY);
-            let actual_m = distance_to_cells(grid, &b.points, &sro[t]);
-            let effective = actual_m >= required_m;
-            if effective {
+            let frame = curtain_frame(cell, scene, &b.points, t, stop_time_s[t], &sro[t]);
+            if frame.effective {
                 blocked[t].union_with(&cells);
                 reach_obstacles[t].union_with(&cells);
             }
-            frames.push(CurtainFrame { frame: t, t: scene.times_s[t], required_m, actual_m, effective });
+            frames.push(frame);
         }
         curtains.push(CurtainStatus { measure: i, frames });
     }
     let conditions =
         Conditions { blocked, speed_ratio: sr, stop_time_s, sro, surfaces: fixed.surfaces.clone(), reach_obstacles };
     (conditions, curtains)
+}
+
+/// A light curtain at frame `t` with the robot's stop time and stopping footprint
+/// then: effective when at least the ISO 13855 minimum distance from the footprint.
+fn curtain_frame(cell: &Cell, scene: &Scene, points: &[FloorPoint], t: usize, stop_time_s: f64, sro: &BitGrid) -> CurtainFrame {
+    let db = &cell.file.measures.detection_barrier;
+    let stop = db.response_time_s + db.switching_time_s + stop_time_s;
+    // The cell's curtain settings were checked against the calculator when the cell
+    // was loaded, so a refusal cannot happen here; were it to, the curtain would count
+    // as ineffective, the safe side.
+    let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855).map(|d| d.min_distance_m).unwrap_or(f64::INFINITY);
+    let actual_m = distance_to_cells(&scene.grid, points, sro);
+    CurtainFrame { frame: t, t: scene.times_s[t], required_m, actual_m, effective: actual_m >= required_m }
+}
+
+/// Quick refusals that need no assessment, for building measures one at a time: a
+/// fence the robot hits, a fence that (with the fences already there) cuts off
+/// mandatory access whatever else stands, or a curtain too close to the stopping robot
+/// at a frame of its window that no zone can slow. Each matches what
+/// [`apply_measures`] would report for the new measure.
+pub fn quick_refusal(cell: &Cell, scene: &Scene, model: &RiskModel, existing: &[Measure], new: &Measure) -> Option<Refusal> {
+    let devices = &cell.file.measures;
+    match new {
+        Measure::PhysicalBarrier(b) => {
+            let cells = barrier_cells(&scene.grid, &b.points, devices.physical_barrier.thickness_m);
+            if first_hit(scene, &cells, devices.physical_barrier.height_m).is_some() {
+                return Some(Refusal::BarrierHit);
+            }
+            let mut blocked = scene.wc.clone();
+            blocked.union_with(&cells);
+            for m in existing {
+                if let Measure::PhysicalBarrier(e) = m {
+                    blocked.union_with(&barrier_cells(&scene.grid, &e.points, devices.physical_barrier.thickness_m));
+                }
+            }
+            let mut haa = BitGrid::for_grid(&scene.grid);
+            crate::access::accessible_area(&scene.grid, &blocked, model.clearance_m, &model.entry, &mut Default::default(), &mut haa);
+            let cut_off = model.mandatory.iter().any(|(_, cells)| cells.iter_set().any(|(x, y)| !haa.get(x, y)));
+            cut_off.then_some(Refusal::MhaaBlocked)
+        }
+        Measure::DetectionBarrier(b) => {
+            let held = |t: usize| {
+                existing.iter().any(|m| match m {
+                    Measure::TcpZone(z) => in_window(z.active_s, scene.times_s[t]) && z.contains(&scene.tcp_pos[t]),
+                    _ => false,
+                })
+            };
+            let too_close = (0..scene.frames()).filter(|&t| in_window(Some(b.active_s), scene.times_s[t]) && !held(t)).any(|t| {
+                !curtain_frame(cell, scene, &b.points, t, scene.stop_time_s[t], &scene.sro[t]).effective
+            });
+            too_close.then_some(Refusal::CurtainIneffective)
+        }
+        Measure::TcpZone(_) => None,
+    }
+}
+
+/// Why [`quick_refusal`] refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    BarrierHit,
+    CurtainIneffective,
+    MhaaBlocked,
+}
+
+/// The first frame where the robot passes through fence `cells` below its top.
+fn first_hit(scene: &Scene, cells: &BitGrid, height_m: f64) -> Option<usize> {
+    (0..scene.frames()).find(|&t| robot_below(scene, t, height_m).intersects(cells))
 }
 
 /// Cells of a fence: the supercover of its polyline (no diagonal leak) and every cell

@@ -133,3 +133,40 @@ fn vectorised_steps_are_deterministic() {
     };
     assert_eq!(run(), run());
 }
+
+#[test]
+fn quick_refusals_agree_with_the_full_application() {
+    use riskrl::measures::{DetectionBarrier, PhysicalBarrier, Refusal, apply_measures, quick_refusal};
+    let spec = spec("workspace-sharing", small());
+    let mut rng = SplitMix64::new(11);
+    let g = &spec.cell.grid;
+    let mut point = || {
+        [g.origin_m[0] + rng.next_f64() * g.nx as f64 * g.cell_m, g.origin_m[1] + rng.next_f64() * g.ny as f64 * g.cell_m]
+    };
+    let (mut refused, mut kept) = (0, 0);
+    for k in 0..60 {
+        let m = if k % 2 == 0 {
+            Measure::PhysicalBarrier(PhysicalBarrier { points: vec![point(), point()] })
+        } else {
+            Measure::DetectionBarrier(DetectionBarrier { points: vec![point(), point()], active_s: [0.0, 3.0] })
+        };
+        let full = apply_measures(&spec.cell, &spec.scene, &spec.model, std::slice::from_ref(&m));
+        // A curtain's effect on mandatory access is left to the full application.
+        let fails = !full.barrier_hits.is_empty()
+            || full.curtains.iter().any(|c| !c.effective_in_window())
+            || (matches!(m, Measure::PhysicalBarrier(_)) && !full.assessment.mhaa_blocked.is_empty());
+        match quick_refusal(&spec.cell, &spec.scene, &spec.model, &[], &m) {
+            Some(Refusal::BarrierHit) => assert!(!full.barrier_hits.is_empty()),
+            Some(Refusal::CurtainIneffective) => assert!(full.curtains.iter().any(|c| !c.effective_in_window())),
+            Some(Refusal::MhaaBlocked) => assert!(!full.assessment.mhaa_blocked.is_empty()),
+            None => {
+                // Without zones nothing can slow the robot: the quick check is complete.
+                assert!(!fails, "{m:?} fails in full but passed the quick check");
+                kept += 1;
+                continue;
+            }
+        }
+        refused += 1;
+    }
+    assert!(refused > 5 && kept > 5, "refused {refused}, kept {kept}");
+}
