@@ -578,7 +578,7 @@ pub enum Refusal {
 
 /// The first frame where the robot passes through fence `cells` below its top.
 fn first_hit(scene: &Scene, cells: &BitGrid, height_m: f64) -> Option<usize> {
-    (0..scene.frames()).find(|&t| robot_below(scene, t, height_m).intersects(cells))
+    (0..scene.frames()).find(|&t| scene.robot_below(t, height_m, cells))
 }
 
 /// Cells of a fence: the supercover of its polyline (no diagonal leak) and every cell
@@ -602,14 +602,6 @@ pub fn barrier_cells(grid: &crate::cell::Grid, points: &[FloorPoint], thickness_
         }
     }
     cells
-}
-
-/// The robot's floor footprint at frame `t`, counting only its parts at or below
-/// `height_m`: a fence is hit only where the robot passes lower than its top.
-fn robot_below(scene: &Scene, t: usize, height_m: f64) -> BitGrid {
-    let mut g = BitGrid::for_grid(&scene.grid);
-    scene.mark_footprint_below(scene.poses_at(t), height_m, &mut g);
-    g
 }
 
 /// Distance from a floor polyline to the nearest of `cells` (their centres, less half

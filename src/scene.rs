@@ -154,6 +154,9 @@ pub struct Scene {
     pub ro: Vec<BitGrid>,
     /// Stopping robot occupancy per frame (SRO): swept from the pose to the stopped pose.
     pub sro: Vec<BitGrid>,
+    /// Height of the lowest robot part over each cell per frame, `[t * cells + cell]`,
+    /// m (infinite where the robot is not over it): fences are hit only below their top.
+    pub ro_lowest_m: Vec<f32>,
     pub warnings: Vec<String>,
 }
 
@@ -292,16 +295,25 @@ impl Scene {
             wc,
             ro: Vec::new(),
             sro: Vec::new(),
+            ro_lowest_m: Vec::new(),
             warnings,
         };
-        let ro: Vec<BitGrid> = (0..n_frames)
-            .into_par_iter()
-            .map(|t| {
+        let cells = scene.grid.len();
+        let lowest: Vec<Vec<f32>> = (0..n_frames).into_par_iter().map(|t| scene.lowest_parts(scene.poses_at(t))).collect();
+        let ro: Vec<BitGrid> = lowest
+            .iter()
+            .map(|low| {
                 let mut g = BitGrid::for_grid(&scene.grid);
-                scene.mark_footprint(scene.poses_at(t), &mut g);
+                for (i, z) in low.iter().enumerate() {
+                    if z.is_finite() {
+                        g.set(i % scene.grid.nx, i / scene.grid.nx);
+                    }
+                }
                 g
             })
             .collect();
+        scene.ro_lowest_m = lowest.into_iter().flatten().collect();
+        debug_assert_eq!(scene.ro_lowest_m.len(), n_frames * cells);
         let swept: Vec<(BitGrid, f64, f64)> = (0..n_frames)
             .into_par_iter()
             .map(|t| {
@@ -331,20 +343,34 @@ impl Scene {
 
     /// Marks the floor cells under the robot at the given link poses.
     pub fn mark_footprint(&self, poses: &[Isometry3<f64>], out: &mut BitGrid) {
-        self.mark_footprint_below(poses, f64::INFINITY, out);
-    }
-
-    /// Marks the floor cells under the parts of the robot at or below `height_m`.
-    pub fn mark_footprint_below(&self, poses: &[Isometry3<f64>], height_m: f64, out: &mut BitGrid) {
         let cloud = &self.footprint.points;
         for (l, p) in cloud.link.iter().zip(&cloud.local) {
             let w = poses[*l as usize] * p;
-            if w.z <= height_m
-                && let Some((ix, iy)) = self.grid.cell_of([w.x, w.y])
-            {
+            if let Some((ix, iy)) = self.grid.cell_of([w.x, w.y]) {
                 out.set(ix, iy);
             }
         }
+    }
+
+    /// Height of the lowest robot part over each floor cell at the given link poses, m
+    /// (infinite where the robot is not above the cell).
+    fn lowest_parts(&self, poses: &[Isometry3<f64>]) -> Vec<f32> {
+        let mut low = vec![f32::INFINITY; self.grid.len()];
+        let cloud = &self.footprint.points;
+        for (l, p) in cloud.link.iter().zip(&cloud.local) {
+            let w = poses[*l as usize] * p;
+            if let Some((ix, iy)) = self.grid.cell_of([w.x, w.y]) {
+                let c = &mut low[iy * self.grid.nx + ix];
+                *c = c.min(w.z as f32);
+            }
+        }
+        low
+    }
+
+    /// Does the robot pass at or below `height_m` over any of `cells` at frame `t`?
+    pub fn robot_below(&self, t: usize, height_m: f64, cells: &BitGrid) -> bool {
+        let low = &self.ro_lowest_m[t * self.grid.len()..(t + 1) * self.grid.len()];
+        cells.iter_set().any(|(ix, iy)| low[iy * self.grid.nx + ix] as f64 <= height_m)
     }
 
     /// The stopping footprint of frame `t` with the robot at `speed_ratio` of its
