@@ -649,31 +649,24 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
 
     let cells = grid.len();
     let mut r_grid = vec![0u8; n_frames * cells];
-    let mut per_slot: Vec<Vec<Option<Contact>>> = vec![vec![None; n_frames]; slots];
     let mut frame_max_level = vec![0u8; n_frames];
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0, 0);
-    for (t, fr) in results.into_iter().enumerate() {
+    for (t, fr) in results.iter().enumerate() {
         r_grid[t * cells..(t + 1) * cells].copy_from_slice(&fr.r_grid);
-        for (s, w) in fr.worst.into_iter().enumerate() {
-            if let Some(c) = &w {
-                frame_max_level[t] = frame_max_level[t].max(c.level);
-            }
-            per_slot[s][t] = w;
-        }
+        frame_max_level[t] = fr.worst.iter().flatten().map(|c| c.level).max().unwrap_or(0);
         po_sum += fr.po_sum;
         r_sum += fr.r_sum;
         r_entries += fr.r_entries;
     }
     let mut hazards = Vec::new();
-    for (s, frames) in per_slot.iter().enumerate() {
+    for s in 0..slots {
         let (area, rest) = (s / (12 * n_links), s % (12 * n_links));
         let (region, link) = (BodyRegion::ALL[rest / n_links], rest % n_links);
-        for [first, last] in frame_runs(frames, scene.cycle) {
-            let run: Vec<&Contact> = run_frames(first, last, n_frames).filter_map(|t| frames[t].as_ref()).collect();
-            let Some(worst) = run.iter().copied().reduce(|a, b| if b.worse_than(a) { b } else { a }) else { continue };
-            let clamping = run
-                .iter()
-                .copied()
+        let at = |t: usize| results[t].worst[s].as_ref();
+        for [first, last] in frame_runs(n_frames, &|t| at(t).is_some(), scene.cycle) {
+            let run = || run_frames(first, last, n_frames).filter_map(at);
+            let Some(worst) = run().reduce(|a, b| if b.worse_than(a) { b } else { a }) else { continue };
+            let clamping = run()
                 .filter(|c| c.cause.contact() == ContactType::QuasiStatic)
                 .reduce(|a, b| if b.worse_than(a) { b } else { a });
             let (contact, cause) = match clamping {
@@ -708,10 +701,9 @@ fn run_frames(first: usize, last: usize, n: usize) -> impl Iterator<Item = usize
     (0..len).map(move |k| (first + k) % n)
 }
 
-/// Maximal runs of frames with a contact; in a cycle a run may wrap round the end.
-fn frame_runs(frames: &[Option<Contact>], cycle: bool) -> Vec<[usize; 2]> {
-    let n = frames.len();
-    let on = |t: usize| frames[t].is_some();
+/// Maximal runs of the `n` frames where `on` holds; in a cycle a run may wrap round
+/// the end.
+fn frame_runs(n: usize, on: &dyn Fn(usize) -> bool, cycle: bool) -> Vec<[usize; 2]> {
     if (0..n).all(on) {
         return vec![[0, n - 1]];
     }
@@ -973,10 +965,11 @@ mod tests {
             cause: ContactCause::Free { gap_m: 0.1, travel_m: 0.0 },
             point: 0,
         });
-        let frames = vec![c, c, None, None, c, None, c];
-        assert_eq!(frame_runs(&frames, true), vec![[4, 4], [6, 1]]);
-        assert_eq!(frame_runs(&frames, false), vec![[0, 1], [4, 4], [6, 6]]);
+        let frames = [c, c, None, None, c, None, c];
+        let on = |t: usize| frames[t].is_some();
+        assert_eq!(frame_runs(7, &on, true), vec![[4, 4], [6, 1]]);
+        assert_eq!(frame_runs(7, &on, false), vec![[0, 1], [4, 4], [6, 6]]);
         assert_eq!(run_frames(6, 1, 7).collect::<Vec<_>>(), vec![6, 0, 1]);
-        assert_eq!(frame_runs(&[c, c], true), vec![[0, 1]]);
+        assert_eq!(frame_runs(2, &|_| true, true), vec![[0, 1]]);
     }
 }
