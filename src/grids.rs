@@ -54,6 +54,11 @@ impl BitGrid {
     pub fn intersects(&self, other: &BitGrid) -> bool {
         self.words.iter().zip(&other.words).any(|(a, b)| a & b != 0)
     }
+    /// Number of cells where `self` and `other` differ.
+    pub fn difference_count(&self, other: &BitGrid) -> usize {
+        self.words.iter().zip(&other.words).map(|(a, b)| (a ^ b).count_ones() as usize).sum()
+    }
+
     /// Iterates over the set cells as (ix, iy).
     pub fn iter_set(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
         let nx = self.nx;

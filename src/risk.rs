@@ -445,6 +445,36 @@ impl DiscCounts {
         DiscCounts { region_of, per_region }
     }
 
+    /// The counts for `haa`, from these counts for `old_haa` (same area, no reach
+    /// obstacles on either side): each cell that entered or left the mask adds or
+    /// removes its disc. Cheaper than recounting when a measure changes few cells.
+    fn updated(&self, grid: &crate::cell::Grid, model: &RiskModel, area: &BitGrid, old_haa: &BitGrid, haa: &BitGrid) -> DiscCounts {
+        let mut per_disc = self.per_region[0].clone();
+        let (nx, pad) = (grid.nx, model.pad);
+        let px_n = nx + 2 * pad;
+        for iy in 0..grid.ny {
+            for ix in 0..nx {
+                let (was, is) = (old_haa.get(ix, iy) && area.get(ix, iy), haa.get(ix, iy) && area.get(ix, iy));
+                if was == is {
+                    continue;
+                }
+                for (d, disc) in model.discs.iter().enumerate() {
+                    let r = disc.radius;
+                    let counts = &mut per_disc[d];
+                    for (k, &w) in disc.half_widths.iter().enumerate() {
+                        // Padded coordinates keep every index of the disc in range.
+                        let y = iy + pad + k - r;
+                        let row = &mut counts[y * px_n + ix + pad - w..=y * px_n + ix + pad + w];
+                        for c in row {
+                            if is { *c += 1 } else { *c -= 1 }
+                        }
+                    }
+                }
+            }
+        }
+        DiscCounts { region_of: Vec::new(), per_region: vec![per_disc] }
+    }
+
     /// Mask cells within disc `d` of padded cell `padded_index`, seen from grid cell
     /// `cell` (`None` outside the grid).
     fn count(&self, d: usize, padded_index: usize, cell: Option<usize>) -> u32 {
@@ -550,6 +580,10 @@ pub struct FloorCache {
 /// Floor states a cache keeps; the oldest is dropped first.
 const FLOOR_CACHE_ENTRIES: usize = 16;
 
+/// Up to this many changed accessible cells, disc counts are updated from a cached
+/// floor rather than recounted (each changed cell costs about one disc area per reach).
+const INCREMENTAL_CELLS: usize = 96;
+
 impl FloorCache {
     fn get(
         &mut self,
@@ -563,7 +597,26 @@ impl FloorCache {
         }
         let mut haa = BitGrid::for_grid(grid);
         accessible_area(grid, blocked, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut haa);
-        let counts = model.areas.par_iter().map(|a| DiscCounts::new(grid, model, &haa, &a.cells, obstacles)).collect();
+        // Without reach obstacles, start from the cached floor closest to this one.
+        let base = (obstacles.count() == 0)
+            .then(|| {
+                self.entries
+                    .iter()
+                    .filter(|e| e.obstacles.count() == 0)
+                    .min_by_key(|e| e.haa.difference_count(&haa))
+                    .filter(|e| e.haa.difference_count(&haa) <= INCREMENTAL_CELLS)
+            })
+            .flatten()
+            .cloned();
+        let counts = match base {
+            Some(b) => model
+                .areas
+                .iter()
+                .zip(&b.counts)
+                .map(|(a, c)| c.updated(grid, model, &a.cells, &b.haa, &haa))
+                .collect(),
+            None => model.areas.par_iter().map(|a| DiscCounts::new(grid, model, &haa, &a.cells, obstacles)).collect(),
+        };
         let state =
             std::sync::Arc::new(FloorState { blocked: blocked.clone(), obstacles: obstacles.clone(), haa, counts });
         if self.entries.len() >= FLOOR_CACHE_ENTRIES {
@@ -971,5 +1024,36 @@ mod tests {
         assert_eq!(frame_runs(7, &on, false), vec![[0, 1], [4, 4], [6, 6]]);
         assert_eq!(run_frames(6, 1, 7).collect::<Vec<_>>(), vec![6, 0, 1]);
         assert_eq!(frame_runs(2, &|_| true, true), vec![[0, 1]]);
+    }
+}
+
+#[cfg(test)]
+mod disc_count_tests {
+    use super::*;
+    use crate::cell::Cell;
+
+    #[test]
+    fn updated_counts_equal_a_recount() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/workspace-sharing/cell.yaml");
+        let cell = Cell::load(&path).expect("example");
+        let scene = Scene::build(&cell).expect("scene");
+        let model = RiskModel::new(&cell, &scene).expect("model");
+        let grid = &scene.grid;
+        let mut old_haa = BitGrid::for_grid(grid);
+        accessible_area(grid, &scene.wc, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut old_haa);
+        let mut blocked = scene.wc.clone();
+        for ix in 10..50 {
+            blocked.set(ix, 45);
+        }
+        let mut haa = BitGrid::for_grid(grid);
+        accessible_area(grid, &blocked, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut haa);
+        assert!(haa.difference_count(&old_haa) > 0);
+        let none = BitGrid::for_grid(grid);
+        for area in &model.areas {
+            let before = DiscCounts::new(grid, &model, &old_haa, &area.cells, &none);
+            let recount = DiscCounts::new(grid, &model, &haa, &area.cells, &none);
+            let updated = before.updated(grid, &model, &area.cells, &old_haa, &haa);
+            assert!(recount.per_region == updated.per_region, "area {}", area.name);
+        }
     }
 }
