@@ -146,6 +146,51 @@ pub struct RiskModel {
     component_hits: Vec<Option<SurfaceHit>>,
     /// Components come first among the conditions' surfaces.
     component_count: usize,
+    /// The static part of every (frame, point): where it is on the padded and the real
+    /// grid, and which (area, region) pairs have it in their height band. Measures only
+    /// slow the robot and change the floor, so each evaluation starts from this table.
+    points: PointTable,
+}
+
+/// Per (frame, point), `[t * points + n]`: see [`RiskModel`].
+#[derive(Debug, Clone, Default)]
+struct PointTable {
+    /// Start of each entry's pairs in `pairs` (one more than entries).
+    pair_start: Vec<u32>,
+    /// `area * 12 + region index`.
+    pairs: Vec<u16>,
+    padded_index: Vec<u32>,
+    /// Grid cell index, `u32::MAX` outside the grid.
+    grid_cell: Vec<u32>,
+}
+
+impl PointTable {
+    fn new(scene: &Scene, areas: &[AreaModel], body: &BodyModel, pad: usize) -> PointTable {
+        let grid = &scene.grid;
+        let (px_n, py_n) = (grid.nx + 2 * pad, grid.ny + 2 * pad);
+        let mut t = PointTable::default();
+        t.pair_start.push(0);
+        for (i, p) in scene.point_pos.iter().enumerate() {
+            let cx = ((p.x - grid.origin_m[0]) / grid.cell_m).floor() as i64 + pad as i64;
+            let cy = ((p.y - grid.origin_m[1]) / grid.cell_m).floor() as i64 + pad as i64;
+            let on_padded = cx >= 0 && cy >= 0 && cx < px_n as i64 && cy < py_n as i64;
+            // Slower than the threshold at full speed, slower still under any limit.
+            if on_padded && scene.point_vel[i].norm() >= MIN_HAZARD_SPEED_MPS {
+                for (f, area) in areas.iter().enumerate() {
+                    for region in BodyRegion::ALL {
+                        let (lo, hi) = body.get(region).band_at_stature(area.stature_m);
+                        if p.z >= lo && p.z <= hi {
+                            t.pairs.push((f * 12 + region.index()) as u16);
+                        }
+                    }
+                }
+            }
+            t.pair_start.push(t.pairs.len() as u32);
+            t.padded_index.push(if on_padded { cy as u32 * px_n as u32 + cx as u32 } else { 0 });
+            t.grid_cell.push(grid.cell_of([p.x, p.y]).map(|(ix, iy)| (iy * grid.nx + ix) as u32).unwrap_or(u32::MAX));
+        }
+        t
+    }
 }
 
 impl RiskModel {
@@ -168,7 +213,7 @@ impl RiskModel {
             MatrixSpec::Table(t) => *t,
         };
         let grid = &cell.grid;
-        let areas = f
+        let areas: Vec<AreaModel> = f
             .areas
             .iter()
             .map(|a| {
@@ -215,6 +260,7 @@ impl RiskModel {
         }
         let discs: Vec<ReachDisc> = reaches.iter().map(|&r| ReachDisc::new(r, grid.cell_m)).collect();
         let pad = discs.iter().map(|d| d.radius).max().unwrap_or(0);
+        let points = PointTable::new(scene, &areas, &body, pad);
         let components = FixedSurfaces::from_components(&cell.components);
         let max_gap = BodyRegion::ALL.iter().map(|r| body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
         let np = scene.points.len();
@@ -248,6 +294,7 @@ impl RiskModel {
             pad,
             component_hits,
             component_count: cell.components.len(),
+            points,
         })
     }
 }
@@ -646,9 +693,6 @@ impl Prepared {
         self.floor[t].as_deref().unwrap_or_else(|| unreachable!("frame {t} was not prepared"))
     }
 
-    fn counts(&self, t: usize, f: usize) -> &DiscCounts {
-        &self.state(t).counts[f]
-    }
 }
 
 /// The highest risk level at each of `frames` (the TCP-zone search needs no more).
@@ -664,7 +708,7 @@ pub fn frame_levels(
     frames
         .par_iter()
         .map(|&t| {
-            let fr = assess_frame(scene, model, cond, &|f| prepared.counts(t, f), t, slots);
+            let fr = assess_frame(scene, model, cond, prepared.state(t), t, slots);
             fr.worst.iter().flatten().map(|c| c.level).max().unwrap_or(0)
         })
         .collect()
@@ -682,7 +726,6 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
     let all: Vec<usize> = (0..n_frames).collect();
     let prepared = Prepared::new(scene, model, cond, &all, cache);
     let haa: Vec<BitGrid> = (0..n_frames).map(|t| prepared.state(t).haa.clone()).collect();
-    let counts_of = |t: usize, f: usize| prepared.counts(t, f);
     let mut mhaa_blocked = Vec::new();
     for (m, (_, cells)) in model.mandatory.iter().enumerate() {
         for (t, h) in haa.iter().enumerate() {
@@ -697,7 +740,7 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
     let slots = n_areas * 12 * n_links;
     let results: Vec<FrameResult> = (0..n_frames)
         .into_par_iter()
-        .map(|t| assess_frame(scene, model, cond, &|f| counts_of(t, f), t, slots))
+        .map(|t| assess_frame(scene, model, cond, prepared.state(t), t, slots))
         .collect();
 
     let cells = grid.len();
@@ -781,18 +824,10 @@ fn frame_runs(n: usize, on: &dyn Fn(usize) -> bool, cycle: bool) -> Vec<[usize; 
     runs
 }
 
-fn assess_frame<'a>(
-    scene: &Scene,
-    model: &RiskModel,
-    cond: &Conditions,
-    counts_of: &dyn Fn(usize) -> &'a DiscCounts,
-    t: usize,
-    slots: usize,
-) -> FrameResult {
+fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, floor_state: &FloorState, t: usize, slots: usize) -> FrameResult {
     let grid = &scene.grid;
-    let (nx, pad) = (grid.nx, model.pad);
-    let (px_n, py_n) = (nx + 2 * pad, grid.ny + 2 * pad);
     let n_links = scene.robot.links.len();
+    let table = &model.points;
     let mut worst: Vec<Option<Contact>> = vec![None; slots];
     let mut r_grid = vec![0u8; grid.len()];
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
@@ -800,19 +835,19 @@ fn assess_frame<'a>(
     let sr = cond.speed_ratio[t];
     let max_gap = BodyRegion::ALL.iter().map(|r| model.body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
     for n in 0..np {
-        let v = scene.point_vel[t * np + n];
+        let i = t * np + n;
+        let pairs = &table.pairs[table.pair_start[i] as usize..table.pair_start[i + 1] as usize];
+        if pairs.is_empty() {
+            continue;
+        }
+        let v = scene.point_vel[i];
         let speed = v.norm() * sr;
         if speed < MIN_HAZARD_SPEED_MPS {
             continue;
         }
-        let p = scene.point_pos[t * np + n];
-        let cx = ((p.x - grid.origin_m[0]) / grid.cell_m).floor() as i64 + pad as i64;
-        let cy = ((p.y - grid.origin_m[1]) / grid.cell_m).floor() as i64 + pad as i64;
-        if cx < 0 || cy < 0 || cx >= px_n as i64 || cy >= py_n as i64 {
-            continue;
-        }
-        let padded_index = cy as usize * px_n + cx as usize;
-        let in_grid = grid.cell_of([p.x, p.y]).map(|(ix, iy)| iy * nx + ix);
+        let p = scene.point_pos[i];
+        let padded_index = table.padded_index[i] as usize;
+        let in_grid = (table.grid_cell[i] != u32::MAX).then_some(table.grid_cell[i] as usize);
         let link = scene.points.link[n] as usize;
         let travel = stopping_travel_m(scene, speed, cond.stop_time_s[t]);
         let dir = v / v.norm();
@@ -820,18 +855,16 @@ fn assess_frame<'a>(
         let other_dir = (other.norm() * sr >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
         let mut ahead: Option<(Option<SurfaceHit>, Option<f64>)> = None;
         let mut po_max = [0.0f64; 12];
-        for (f, area) in model.areas.iter().enumerate() {
+        for &code in pairs {
+            let (f, region) = (code as usize / 12, BodyRegion::ALL[code as usize % 12]);
+            let area = &model.areas[f];
             if !area.active[t] {
                 continue;
             }
-            for region in BodyRegion::ALL {
+            {
                 let limits = model.body.get(region);
-                let (lo, hi) = limits.band_at_stature(area.stature_m);
-                if p.z < lo || p.z > hi {
-                    continue;
-                }
                 let d = model.region_disc[region.index()];
-                let count = counts_of(f).count(d, padded_index, in_grid);
+                let count = floor_state.counts[f].count(d, padded_index, in_grid);
                 if count == 0 {
                     continue;
                 }
