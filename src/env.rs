@@ -13,9 +13,9 @@ use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::measures::{
     Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures,
-    Refusal, apply_measures_cached, barrier_cells, quick_refusal, validate_measure,
+    EvaluationCache, Refusal, apply_measures_cached, barrier_cells, quick_refusal, validate_measure,
 };
-use crate::risk::{FloorCache, RiskModel};
+use crate::risk::RiskModel;
 use crate::robot::Robot;
 use crate::scene::Scene;
 
@@ -248,7 +248,7 @@ pub struct Env {
     curtain_cells: Vec<([f64; 2], BitGrid)>,
     pub rejections: Rejections,
     /// Floor states of recent evaluations: most completions change only part of it.
-    floor_cache: FloorCache,
+    floor_cache: EvaluationCache,
 }
 
 impl Env {
@@ -267,7 +267,7 @@ impl Env {
             fence_cells,
             curtain_cells: Vec::new(),
             rejections: Rejections::default(),
-            floor_cache: FloorCache::default(),
+            floor_cache: EvaluationCache::default(),
         }
     }
 

@@ -263,6 +263,40 @@ pub struct Applied {
     pub assessment: Assessment,
 }
 
+/// What evaluations of measures keep between calls: floor states, and stopping
+/// footprints at the speeds the zone searches have tried.
+#[derive(Default, Clone)]
+pub struct EvaluationCache {
+    pub floor: FloorCache,
+    sweeps: SweepCache,
+}
+
+/// Stopping footprints and stop times by (frame, speed ratio); ratios come from a
+/// fixed ladder, so the same ones recur.
+#[derive(Default, Clone)]
+struct SweepCache {
+    entries: std::collections::HashMap<(usize, u64), (BitGrid, f64)>,
+}
+
+/// Footprints a sweep cache keeps before it starts afresh.
+const SWEEP_CACHE_ENTRIES: usize = 4096;
+
+impl SweepCache {
+    fn get(&mut self, scene: &Scene, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> (BitGrid, f64) {
+        if self.entries.len() >= SWEEP_CACHE_ENTRIES {
+            self.entries.clear();
+        }
+        self.entries
+            .entry((t, speed_ratio.to_bits()))
+            .or_insert_with(|| {
+                let mut g = BitGrid::for_grid(&scene.grid);
+                let stop = scene.stopping_footprint(t, speed_ratio, scratch, &mut g).0;
+                (g, stop)
+            })
+            .clone()
+    }
+}
+
 /// Steps of the speed-ratio ladder from `min_speed_ratio` to 1: the ratio found is
 /// on the acceptable side, within (1 − min) / 1000 ≤ 0.001 of the exact limit.
 const RATIO_STEPS: usize = 1000;
@@ -320,7 +354,7 @@ fn largest_acceptable_step(hint: usize, ok: &mut dyn FnMut(usize) -> bool) -> (u
 /// Applies `measures` to the cell and assesses the result. TCP zone limits are found
 /// by bisection (risk is monotone in speed), each zone in turn until none changes.
 pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure]) -> Applied {
-    apply_measures_cached(cell, scene, model, measures, &mut FloorCache::default(), &[])
+    apply_measures_cached(cell, scene, model, measures, &mut EvaluationCache::default(), &[])
 }
 
 /// [`apply_measures`], reusing floor states of earlier evaluations and starting each
@@ -331,7 +365,7 @@ pub fn apply_measures_cached(
     scene: &Scene,
     model: &RiskModel,
     measures: &[Measure],
-    cache: &mut FloorCache,
+    cache: &mut EvaluationCache,
     hints: &[f64],
 ) -> Applied {
     let grid = &scene.grid;
@@ -371,14 +405,14 @@ pub fn apply_measures_cached(
     // The stopping footprint at a lower speed matters to the risk only through the
     // light curtains' distances; the search skips it when there are none.
     let curtains_present = measures.iter().any(|m| matches!(m, Measure::DetectionBarrier(_)));
-    let evaluate = |ratios: &[f64], footprints: bool| -> (Conditions, Vec<CurtainStatus>) {
+    let evaluate = |ratios: &[f64], footprints: bool, sweeps: &mut SweepCache| -> (Conditions, Vec<CurtainStatus>) {
         let mut sr = vec![1.0; n];
         for (z, frames) in holds.iter().enumerate() {
             for &t in frames {
                 sr[t] = f64::min(sr[t], ratios[z]);
             }
         }
-        conditions_at(cell, scene, measures, &fixed, &walls, sr, footprints)
+        conditions_at(cell, scene, measures, &fixed, &walls, sr, footprints, sweeps)
     };
     // Each zone's ratio is the largest step of a fixed ladder on [min, 1] at which its
     // frames are acceptable: unique for a monotone risk, so a search that starts from
@@ -405,8 +439,8 @@ pub fn apply_measures_cached(
             let mut trial = ratios.clone();
             let mut ok = |k: usize| {
                 trial[z] = ratio_of(k);
-                let (cond, _) = evaluate(&trial, curtains_present);
-                frames_acceptable(scene, model, &cond, &holds[z], cache)
+                let (cond, _) = evaluate(&trial, curtains_present, &mut cache.sweeps);
+                frames_acceptable(scene, model, &cond, &holds[z], &mut cache.floor)
             };
             let (k, possible) = largest_acceptable_step(steps[z], &mut ok);
             steps[z] = k;
@@ -418,8 +452,8 @@ pub fn apply_measures_cached(
             break;
         }
     }
-    let (conditions, curtains) = evaluate(&ratios, true);
-    let assessment = assess_cached(scene, model, &conditions, cache);
+    let (conditions, curtains) = evaluate(&ratios, true, &mut cache.sweeps);
+    let assessment = assess_cached(scene, model, &conditions, &mut cache.floor);
     let zone_status = zones
         .iter()
         .enumerate()
@@ -469,6 +503,7 @@ fn conditions_at(
     walls: &BitGrid,
     sr: Vec<f64>,
     footprints: bool,
+    sweeps: &mut SweepCache,
 ) -> (Conditions, Vec<CurtainStatus>) {
     let grid = &scene.grid;
     let n = scene.frames();
@@ -478,8 +513,8 @@ fn conditions_at(
     for t in 0..n {
         if sr[t] < 1.0 {
             if footprints {
-                let mut g = BitGrid::for_grid(grid);
-                stop_time_s[t] = scene.stopping_footprint(t, sr[t], &mut scratch, &mut g).0;
+                let (g, stop) = sweeps.get(scene, t, sr[t], &mut scratch);
+                stop_time_s[t] = stop;
                 sro[t] = g;
             } else {
                 stop_time_s[t] = scene.stop_time(t, sr[t], &mut scratch);
