@@ -20,7 +20,7 @@ use crate::error::InputError;
 use crate::geometry::{FloorPoint, bounding_rect, point_segment_distance};
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::limits::iso13855_min_distance;
-use crate::risk::{Assessment, Conditions, FloorCache, RiskModel, assess_cached, frame_levels};
+use crate::risk::{Assessment, Conditions, FloorCache, RiskModel, assess_cached, frames_at_or_below};
 use crate::scene::{Scene, SweepScratch};
 
 /// A fence along a floor polyline.
@@ -489,7 +489,7 @@ fn frames_acceptable(
     frames: &[usize],
     cache: &mut FloorCache,
 ) -> bool {
-    frame_levels(scene, model, cond, frames, cache).iter().all(|&l| l <= model.acceptable)
+    frames_at_or_below(scene, model, cond, frames, model.acceptable, cache)
 }
 
 /// The conditions for speed ratios `sr`: stop times and (with `footprints`) stopping

@@ -695,23 +695,21 @@ impl Prepared {
 
 }
 
-/// The highest risk level at each of `frames` (the TCP-zone search needs no more).
-pub fn frame_levels(
+/// Is every contact at `frames` at or below `level`? (The TCP-zone search needs no
+/// more; each frame stops at its first contact above.)
+pub fn frames_at_or_below(
     scene: &Scene,
     model: &RiskModel,
     cond: &Conditions,
     frames: &[usize],
+    level: u8,
     cache: &mut FloorCache,
-) -> Vec<u8> {
+) -> bool {
     let prepared = Prepared::new(scene, model, cond, frames, cache);
     let slots = model.areas.len() * 12 * scene.robot.links.len();
     frames
         .par_iter()
-        .map(|&t| {
-            let fr = assess_frame(scene, model, cond, prepared.state(t), t, slots);
-            fr.worst.iter().flatten().map(|c| c.level).max().unwrap_or(0)
-        })
-        .collect()
+        .all(|&t| assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Above(level)).r_sum == 0)
 }
 
 /// Runs the risk model of DESIGN §4 on a scene under given conditions.
@@ -740,7 +738,7 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
     let slots = n_areas * 12 * n_links;
     let results: Vec<FrameResult> = (0..n_frames)
         .into_par_iter()
-        .map(|t| assess_frame(scene, model, cond, prepared.state(t), t, slots))
+        .map(|t| assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Full))
         .collect();
 
     let cells = grid.len();
@@ -824,12 +822,31 @@ fn frame_runs(n: usize, on: &dyn Fn(usize) -> bool, cycle: bool) -> Vec<[usize; 
     runs
 }
 
-fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, floor_state: &FloorState, t: usize, slots: usize) -> FrameResult {
+/// How much of a frame to work out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FrameMode {
+    /// Every contact, for the assessment.
+    Full,
+    /// Only whether some contact is above this level: stops at the first one
+    /// (`FrameResult::worst` then holds nothing, `r_sum` > 0 tells the answer).
+    Above(u8),
+}
+
+fn assess_frame(
+    scene: &Scene,
+    model: &RiskModel,
+    cond: &Conditions,
+    floor_state: &FloorState,
+    t: usize,
+    slots: usize,
+    mode: FrameMode,
+) -> FrameResult {
     let grid = &scene.grid;
     let n_links = scene.robot.links.len();
     let table = &model.points;
-    let mut worst: Vec<Option<Contact>> = vec![None; slots];
-    let mut r_grid = vec![0u8; grid.len()];
+    let full = mode == FrameMode::Full;
+    let mut worst: Vec<Option<Contact>> = if full { vec![None; slots] } else { Vec::new() };
+    let mut r_grid = if full { vec![0u8; grid.len()] } else { Vec::new() };
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
     let np = scene.points.len();
     let sr = cond.speed_ratio[t];
@@ -915,6 +932,12 @@ fn assess_frame(scene: &Scene, model: &RiskModel, cond: &Conditions, floor_state
                     cause,
                     point: n as u32,
                 };
+                if let FrameMode::Above(limit) = mode {
+                    if level > limit {
+                        return FrameResult { worst, r_grid, po_sum, r_sum: 1, r_entries: 1 };
+                    }
+                    continue;
+                }
                 let slot = (f * 12 + region.index()) * n_links + link;
                 if worst[slot].is_none_or(|w| c.worse_than(&w)) {
                     worst[slot] = Some(c);
