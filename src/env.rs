@@ -267,7 +267,7 @@ impl Env {
             fence_cells,
             curtain_cells: Vec::new(),
             rejections: Rejections::default(),
-            floor_cache: EvaluationCache::default(),
+            floor_cache: EvaluationCache::sequential(),
         }
     }
 

@@ -271,6 +271,15 @@ pub struct EvaluationCache {
     sweeps: SweepCache,
 }
 
+impl EvaluationCache {
+    /// A cache whose evaluations run on the calling thread (see [`FloorCache::sequential`]).
+    pub fn sequential() -> EvaluationCache {
+        let mut c = EvaluationCache::default();
+        c.floor.sequential = true;
+        c
+    }
+}
+
 /// Stopping footprints and stop times by (frame, speed ratio); ratios come from a
 /// fixed ladder, so the same ones recur.
 #[derive(Default, Clone)]
@@ -389,6 +398,7 @@ pub fn apply_measures_cached(
             }
         }
     }
+    fixed.surfaces_key = fence_key(measures);
     let zones: Vec<(usize, &TcpZone)> = measures
         .iter()
         .enumerate()
@@ -544,8 +554,15 @@ fn conditions_at(
         }
         curtains.push(CurtainStatus { measure: i, frames });
     }
-    let conditions =
-        Conditions { blocked, speed_ratio: sr, stop_time_s, sro, surfaces: fixed.surfaces.clone(), reach_obstacles };
+    let conditions = Conditions {
+        blocked,
+        speed_ratio: sr,
+        stop_time_s,
+        sro,
+        surfaces: fixed.surfaces.clone(),
+        reach_obstacles,
+        surfaces_key: fixed.surfaces_key,
+    };
     (conditions, curtains)
 }
 
@@ -614,6 +631,25 @@ pub enum Refusal {
 /// The first frame where the robot passes through fence `cells` below its top.
 fn first_hit(scene: &Scene, cells: &BitGrid, height_m: f64) -> Option<usize> {
     (0..scene.frames()).find(|&t| scene.robot_below(t, height_m, cells))
+}
+
+/// A fingerprint of the fences among `measures` (0 without fences): the surfaces
+/// they add to the components.
+fn fence_key(measures: &[Measure]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let mut any = false;
+    for m in measures {
+        if let Measure::PhysicalBarrier(b) = m {
+            any = true;
+            for p in &b.points {
+                p[0].to_bits().hash(&mut h);
+                p[1].to_bits().hash(&mut h);
+            }
+            u64::MAX.hash(&mut h);
+        }
+    }
+    if any { h.finish() | 1 } else { 0 }
 }
 
 /// Cells of a fence: the supercover of its polyline (no diagonal leak) and every cell

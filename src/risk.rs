@@ -316,6 +316,9 @@ pub struct Conditions {
     /// Cells reach cannot pass, per frame: effective detection barriers (reaching
     /// through one trips the stop). Empty grids when there are none.
     pub reach_obstacles: Vec<BitGrid>,
+    /// Identifies the surfaces beyond the components (0: none), so that remembered
+    /// frame results are only reused with the same surfaces.
+    pub surfaces_key: u64,
 }
 
 impl Conditions {
@@ -328,6 +331,7 @@ impl Conditions {
             sro: scene.sro.clone(),
             surfaces: FixedSurfaces::from_components(&cell.components),
             reach_obstacles: vec![BitGrid::for_grid(&cell.grid); n],
+            surfaces_key: 0,
         }
     }
 }
@@ -446,6 +450,7 @@ pub struct Assessment {
 }
 
 /// Per-frame partial results, merged after the parallel loop.
+#[derive(Clone)]
 struct FrameResult {
     worst: Vec<Option<Contact>>,
     r_grid: Vec<u8>,
@@ -610,6 +615,8 @@ fn label_regions(obstacles: &BitGrid) -> Vec<u16> {
 /// The accessible area and disc counts for one set of blocked cells and reach
 /// obstacles: what an evaluation needs of the floor, independent of the robot's speed.
 pub struct FloorState {
+    /// Tells floor states apart for the frame memo (unique within its cache).
+    id: u64,
     blocked: BitGrid,
     obstacles: BitGrid,
     haa: BitGrid,
@@ -622,7 +629,26 @@ pub struct FloorState {
 #[derive(Default, Clone)]
 pub struct FloorCache {
     entries: Vec<std::sync::Arc<FloorState>>,
+    next_id: u64,
+    /// Full frame results by (frame, speed ratio, floor state, surfaces): a measure
+    /// that slows some frames or changes nothing of the floor leaves the others as
+    /// they were.
+    frames: std::collections::HashMap<(usize, u64, u64, u64), std::sync::Arc<FrameResult>>,
+    /// Evaluate frames one after another on the calling thread: for callers that
+    /// already run many evaluations in parallel (the vectorised environment), where
+    /// splitting each one again only costs.
+    pub sequential: bool,
 }
+
+impl FloorCache {
+    /// Smallest number of items per parallel task: all of them when sequential.
+    fn min_len(&self) -> usize {
+        if self.sequential { usize::MAX } else { 1 }
+    }
+}
+
+/// Frame results a cache keeps before it starts afresh.
+const FRAME_MEMO_ENTRIES: usize = 256;
 
 /// Floor states a cache keeps; the oldest is dropped first.
 const FLOOR_CACHE_ENTRIES: usize = 16;
@@ -662,10 +688,21 @@ impl FloorCache {
                 .zip(&b.counts)
                 .map(|(a, c)| c.updated(grid, model, &a.cells, &b.haa, &haa))
                 .collect(),
-            None => model.areas.par_iter().map(|a| DiscCounts::new(grid, model, &haa, &a.cells, obstacles)).collect(),
+            None => model
+                .areas
+                .par_iter()
+                .with_min_len(self.min_len())
+                .map(|a| DiscCounts::new(grid, model, &haa, &a.cells, obstacles))
+                .collect(),
         };
-        let state =
-            std::sync::Arc::new(FloorState { blocked: blocked.clone(), obstacles: obstacles.clone(), haa, counts });
+        self.next_id += 1;
+        let state = std::sync::Arc::new(FloorState {
+            id: self.next_id,
+            blocked: blocked.clone(),
+            obstacles: obstacles.clone(),
+            haa,
+            counts,
+        });
         if self.entries.len() >= FLOOR_CACHE_ENTRIES {
             self.entries.remove(0);
         }
@@ -709,6 +746,7 @@ pub fn frames_at_or_below(
     let slots = model.areas.len() * 12 * scene.robot.links.len();
     frames
         .par_iter()
+        .with_min_len(cache.min_len())
         .all(|&t| assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Above(level)).r_sum == 0)
 }
 
@@ -736,10 +774,22 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
     let n_areas = model.areas.len();
     let n_links = scene.robot.links.len();
     let slots = n_areas * 12 * n_links;
-    let results: Vec<FrameResult> = (0..n_frames)
+    let key = |t: usize| (t, cond.speed_ratio[t].to_bits(), prepared.state(t).id, cond.surfaces_key);
+    let known: Vec<Option<std::sync::Arc<FrameResult>>> = (0..n_frames).map(|t| cache.frames.get(&key(t)).cloned()).collect();
+    let results: Vec<std::sync::Arc<FrameResult>> = known
         .into_par_iter()
-        .map(|t| assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Full))
+        .with_min_len(cache.min_len())
+        .enumerate()
+        .map(|(t, k)| {
+            k.unwrap_or_else(|| std::sync::Arc::new(assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Full)))
+        })
         .collect();
+    if cache.frames.len() + n_frames > FRAME_MEMO_ENTRIES {
+        cache.frames.clear();
+    }
+    for (t, r) in results.iter().enumerate() {
+        cache.frames.insert(key(t), r.clone());
+    }
 
     let cells = grid.len();
     let mut r_grid = vec![0u8; n_frames * cells];
