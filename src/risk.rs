@@ -162,6 +162,9 @@ struct PointTable {
     padded_index: Vec<u32>,
     /// Grid cell index, `u32::MAX` outside the grid.
     grid_cell: Vec<u32>,
+    /// The padded cells any entry with pairs looks up, sorted: disc counts are only
+    /// ever read there, so only there are they computed.
+    query_cells: Vec<u32>,
 }
 
 impl PointTable {
@@ -189,6 +192,13 @@ impl PointTable {
             t.padded_index.push(if on_padded { cy as u32 * px_n as u32 + cx as u32 } else { 0 });
             t.grid_cell.push(grid.cell_of([p.x, p.y]).map(|(ix, iy)| (iy * grid.nx + ix) as u32).unwrap_or(u32::MAX));
         }
+        let mut query: Vec<u32> = (0..t.padded_index.len())
+            .filter(|&i| t.pair_start[i + 1] > t.pair_start[i])
+            .map(|i| t.padded_index[i])
+            .collect();
+        query.sort_unstable();
+        query.dedup();
+        t.query_cells = query;
         t
     }
 }
@@ -504,20 +514,25 @@ impl DiscCounts {
         let mut per_disc = self.per_region[0].clone();
         let (nx, pad) = (grid.nx, model.pad);
         let px_n = nx + 2 * pad;
+        let query = &model.points.query_cells;
         for iy in 0..grid.ny {
             for ix in 0..nx {
                 let (was, is) = (old_haa.get(ix, iy) && area.get(ix, iy), haa.get(ix, iy) && area.get(ix, iy));
                 if was == is {
                     continue;
                 }
+                // The query cells whose discs hold this cell: those within the disc
+                // around it (discs are symmetric), found row by row in the sorted list.
                 for (d, disc) in model.discs.iter().enumerate() {
                     let r = disc.radius;
                     let counts = &mut per_disc[d];
                     for (k, &w) in disc.half_widths.iter().enumerate() {
                         // Padded coordinates keep every index of the disc in range.
                         let y = iy + pad + k - r;
-                        let row = &mut counts[y * px_n + ix + pad - w..=y * px_n + ix + pad + w];
-                        for c in row {
+                        let (lo, hi) = ((y * px_n + ix + pad - w) as u32, (y * px_n + ix + pad + w) as u32);
+                        let start = query.partition_point(|&q| q < lo);
+                        for &q in query[start..].iter().take_while(|&&q| q <= hi) {
+                            let c = &mut counts[q as usize];
                             if is { *c += 1 } else { *c -= 1 }
                         }
                     }
@@ -554,26 +569,27 @@ fn disc_counts(model: &RiskModel, nx: usize, ny: usize, in_mask: &dyn Fn(usize, 
             prefix[y * (px_n + 1) + x + 1] = prefix[y * (px_n + 1) + x] + inside as u32;
         }
     }
+    // Counts only where robot points look them up; elsewhere they stay 0, unread.
     model
         .discs
         .iter()
         .map(|disc| {
             let mut counts = vec![0u32; px_n * py_n];
             let r = disc.radius as i64;
-            for y in 0..py_n as i64 {
+            for &q in &model.points.query_cells {
+                let (x, y) = ((q as usize % px_n) as i64, (q as usize / px_n) as i64);
+                let mut sum = 0;
                 for (k, &w) in disc.half_widths.iter().enumerate() {
                     let yy = y + k as i64 - r;
                     if yy < 0 || yy >= py_n as i64 {
                         continue;
                     }
                     let row = &prefix[yy as usize * (px_n + 1)..(yy as usize + 1) * (px_n + 1)];
-                    let out = &mut counts[y as usize * px_n..(y as usize + 1) * px_n];
-                    for (x, o) in out.iter_mut().enumerate() {
-                        let x0 = x.saturating_sub(w);
-                        let x1 = (x + w + 1).min(px_n);
-                        *o += row[x1] - row[x0];
-                    }
+                    let x0 = (x - w as i64).max(0) as usize;
+                    let x1 = ((x + w as i64 + 1) as usize).min(px_n);
+                    sum += row[x1] - row[x0];
                 }
+                counts[q as usize] = sum;
             }
             counts
         })
