@@ -27,7 +27,7 @@ fn main() {
     let cell = cell.unwrap_or_else(|| PathBuf::from("examples/workspace-sharing/cell.yaml"));
     let cell = Cell::load(&cell).unwrap_or_else(|e| panic!("{e}"));
     let spec = Arc::new(EnvSpec::new(&cell, EnvConfig::default()).unwrap_or_else(|e| panic!("{e}")));
-    let envs = if envs == 0 { 8 * threads } else { envs };
+    let envs = if envs == 0 { 32 * threads } else { envs };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
     pool.install(|| {
         let mut vec = VecEnv::new(spec, envs);

@@ -12,8 +12,8 @@ use crate::cell::{Cell, Grid};
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::measures::{
-    Applied, DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M, apply_measures,
-    EvaluationCache, Refusal, apply_measures_cached, barrier_cells, quick_refusal, validate_measure,
+    Applied, DetectionBarrier, EvaluationCache, Measure, PhysicalBarrier, Refusal, TcpZone, ZONE_MAX_HEIGHT_M,
+    apply_measures, apply_measures_cached, barrier_cells, quick_refusal, validate_measure,
 };
 use crate::risk::RiskModel;
 use crate::robot::Robot;

@@ -568,13 +568,21 @@ fn conditions_at(
 
 /// A light curtain at frame `t` with the robot's stop time and stopping footprint
 /// then: effective when at least the ISO 13855 minimum distance from the footprint.
-fn curtain_frame(cell: &Cell, scene: &Scene, points: &[FloorPoint], t: usize, stop_time_s: f64, sro: &BitGrid) -> CurtainFrame {
+fn curtain_frame(
+    cell: &Cell,
+    scene: &Scene,
+    points: &[FloorPoint],
+    t: usize,
+    stop_time_s: f64,
+    sro: &BitGrid,
+) -> CurtainFrame {
     let db = &cell.file.measures.detection_barrier;
     let stop = db.response_time_s + db.switching_time_s + stop_time_s;
     // The cell's curtain settings were checked against the calculator when the cell
     // was loaded, so a refusal cannot happen here; were it to, the curtain would count
     // as ineffective, the safe side.
-    let required_m = iso13855_min_distance(stop, db.resolution_m, db.iso13855).map(|d| d.min_distance_m).unwrap_or(f64::INFINITY);
+    let required_m =
+        iso13855_min_distance(stop, db.resolution_m, db.iso13855).map(|d| d.min_distance_m).unwrap_or(f64::INFINITY);
     let actual_m = distance_to_cells(&scene.grid, points, sro);
     CurtainFrame { frame: t, t: scene.times_s[t], required_m, actual_m, effective: actual_m >= required_m }
 }
@@ -584,7 +592,13 @@ fn curtain_frame(cell: &Cell, scene: &Scene, points: &[FloorPoint], t: usize, st
 /// mandatory access whatever else stands, or a curtain too close to the stopping robot
 /// at a frame of its window that no zone can slow. Each matches what
 /// [`apply_measures`] would report for the new measure.
-pub fn quick_refusal(cell: &Cell, scene: &Scene, model: &RiskModel, existing: &[Measure], new: &Measure) -> Option<Refusal> {
+pub fn quick_refusal(
+    cell: &Cell,
+    scene: &Scene,
+    model: &RiskModel,
+    existing: &[Measure],
+    new: &Measure,
+) -> Option<Refusal> {
     let devices = &cell.file.measures;
     match new {
         Measure::PhysicalBarrier(b) => {
@@ -600,7 +614,14 @@ pub fn quick_refusal(cell: &Cell, scene: &Scene, model: &RiskModel, existing: &[
                 }
             }
             let mut haa = BitGrid::for_grid(&scene.grid);
-            crate::access::accessible_area(&scene.grid, &blocked, model.clearance_m, &model.entry, &mut Default::default(), &mut haa);
+            crate::access::accessible_area(
+                &scene.grid,
+                &blocked,
+                model.clearance_m,
+                &model.entry,
+                &mut Default::default(),
+                &mut haa,
+            );
             let cut_off = model.mandatory.iter().any(|(_, cells)| cells.iter_set().any(|(x, y)| !haa.get(x, y)));
             cut_off.then_some(Refusal::MhaaBlocked)
         }
@@ -611,9 +632,9 @@ pub fn quick_refusal(cell: &Cell, scene: &Scene, model: &RiskModel, existing: &[
                     _ => false,
                 })
             };
-            let too_close = (0..scene.frames()).filter(|&t| in_window(Some(b.active_s), scene.times_s[t]) && !held(t)).any(|t| {
-                !curtain_frame(cell, scene, &b.points, t, scene.stop_time_s[t], &scene.sro[t]).effective
-            });
+            let too_close = (0..scene.frames())
+                .filter(|&t| in_window(Some(b.active_s), scene.times_s[t]) && !held(t))
+                .any(|t| !curtain_frame(cell, scene, &b.points, t, scene.stop_time_s[t], &scene.sro[t]).effective);
             too_close.then_some(Refusal::CurtainIneffective)
         }
         Measure::TcpZone(_) => None,

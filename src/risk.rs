@@ -510,7 +510,14 @@ impl DiscCounts {
     /// The counts for `haa`, from these counts for `old_haa` (same area, no reach
     /// obstacles on either side): each cell that entered or left the mask adds or
     /// removes its disc. Cheaper than recounting when a measure changes few cells.
-    fn updated(&self, grid: &crate::cell::Grid, model: &RiskModel, area: &BitGrid, old_haa: &BitGrid, haa: &BitGrid) -> DiscCounts {
+    fn updated(
+        &self,
+        grid: &crate::cell::Grid,
+        model: &RiskModel,
+        area: &BitGrid,
+        old_haa: &BitGrid,
+        haa: &BitGrid,
+    ) -> DiscCounts {
         let mut per_disc = self.per_region[0].clone();
         let (nx, pad) = (grid.nx, model.pad);
         let px_n = nx + 2 * pad;
@@ -698,12 +705,9 @@ impl FloorCache {
             .flatten()
             .cloned();
         let counts = match base {
-            Some(b) => model
-                .areas
-                .iter()
-                .zip(&b.counts)
-                .map(|(a, c)| c.updated(grid, model, &a.cells, &b.haa, &haa))
-                .collect(),
+            Some(b) => {
+                model.areas.iter().zip(&b.counts).map(|(a, c)| c.updated(grid, model, &a.cells, &b.haa, &haa)).collect()
+            }
             None => model
                 .areas
                 .par_iter()
@@ -745,7 +749,6 @@ impl Prepared {
     fn state(&self, t: usize) -> &FloorState {
         self.floor[t].as_deref().unwrap_or_else(|| unreachable!("frame {t} was not prepared"))
     }
-
 }
 
 /// Is every contact at `frames` at or below `level`? (The TCP-zone search needs no
@@ -791,13 +794,16 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
     let n_links = scene.robot.links.len();
     let slots = n_areas * 12 * n_links;
     let key = |t: usize| (t, cond.speed_ratio[t].to_bits(), prepared.state(t).id, cond.surfaces_key);
-    let known: Vec<Option<std::sync::Arc<FrameResult>>> = (0..n_frames).map(|t| cache.frames.get(&key(t)).cloned()).collect();
+    let known: Vec<Option<std::sync::Arc<FrameResult>>> =
+        (0..n_frames).map(|t| cache.frames.get(&key(t)).cloned()).collect();
     let results: Vec<std::sync::Arc<FrameResult>> = known
         .into_par_iter()
         .with_min_len(cache.min_len())
         .enumerate()
         .map(|(t, k)| {
-            k.unwrap_or_else(|| std::sync::Arc::new(assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Full)))
+            k.unwrap_or_else(|| {
+                std::sync::Arc::new(assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Full))
+            })
         })
         .collect();
     if cache.frames.len() + n_frames > FRAME_MEMO_ENTRIES {

@@ -299,7 +299,8 @@ impl Scene {
             warnings,
         };
         let cells = scene.grid.len();
-        let lowest: Vec<Vec<f32>> = (0..n_frames).into_par_iter().map(|t| scene.lowest_parts(scene.poses_at(t))).collect();
+        let lowest: Vec<Vec<f32>> =
+            (0..n_frames).into_par_iter().map(|t| scene.lowest_parts(scene.poses_at(t))).collect();
         let ro: Vec<BitGrid> = lowest
             .iter()
             .map(|low| {

@@ -141,7 +141,10 @@ fn quick_refusals_agree_with_the_full_application() {
     let mut rng = SplitMix64::new(11);
     let g = &spec.cell.grid;
     let mut point = || {
-        [g.origin_m[0] + rng.next_f64() * g.nx as f64 * g.cell_m, g.origin_m[1] + rng.next_f64() * g.ny as f64 * g.cell_m]
+        [
+            g.origin_m[0] + rng.next_f64() * g.nx as f64 * g.cell_m,
+            g.origin_m[1] + rng.next_f64() * g.ny as f64 * g.cell_m,
+        ]
     };
     let (mut refused, mut kept) = (0, 0);
     for k in 0..60 {
