@@ -19,6 +19,10 @@ use crate::error::{InputError, did_you_mean};
 use crate::geometry::{FloorPoint, FloorRect, bounding_rect, polygon_defect};
 use crate::limits::Iso13855Edition;
 
+/// Longest reach a body-region override may give, m (a standing adult reaches about
+/// 0.85 m with the hand).
+pub const MAX_REACH_M: f64 = 3.0;
+
 /// The only schema version this build reads.
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -426,6 +430,9 @@ impl RiskSpec {
                     .unwrap_or_default();
                 return Err(InputError::new(path, key, format!("unknown body region `{id}`{hint}")));
             };
+            if change.reach_m.is_some_and(|r| r > MAX_REACH_M) {
+                return Err(InputError::new(path, format!("{key}.reach_m"), format!("a reach over {MAX_REACH_M} m is not a person's")));
+            }
             model = model
                 .with_override(region, change)
                 .map_err(|e| InputError::new(path, format!("{key}.{}", e.field), e.to_string()))?;
@@ -630,6 +637,15 @@ pub struct BudgetSpec {
     pub max_surface_points: usize,
     #[serde(default = "d_mesh_bytes")]
     pub max_mesh_bytes: u64,
+    /// Frames × grid cells: the per-frame grids the scene keeps.
+    #[serde(default = "d_frame_cells")]
+    pub max_frame_cells: usize,
+    /// Frames × surface points: the per-frame point positions and speeds.
+    #[serde(default = "d_frame_points")]
+    pub max_frame_points: usize,
+    /// Corners of one polygon (areas, components, access zones).
+    #[serde(default = "d_polygon_points")]
+    pub max_polygon_points: usize,
 }
 fn d_cells() -> usize {
     4_000_000
@@ -643,6 +659,15 @@ fn d_points() -> usize {
 fn d_mesh_bytes() -> u64 {
     200_000_000
 }
+fn d_frame_cells() -> usize {
+    50_000_000
+}
+fn d_frame_points() -> usize {
+    20_000_000
+}
+fn d_polygon_points() -> usize {
+    1000
+}
 impl Default for BudgetSpec {
     fn default() -> Self {
         BudgetSpec {
@@ -650,6 +675,9 @@ impl Default for BudgetSpec {
             max_frames: d_frames(),
             max_surface_points: d_points(),
             max_mesh_bytes: d_mesh_bytes(),
+            max_frame_cells: d_frame_cells(),
+            max_frame_points: d_frame_points(),
+            max_polygon_points: d_polygon_points(),
         }
     }
 }
@@ -756,8 +784,7 @@ pub struct Cell {
 impl Cell {
     /// Reads, parses and validates a cell file.
     pub fn load(path: &Path) -> Result<Cell, InputError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::new(path, "", format!("cannot read the cell file: {e}")))?;
+        let text = read_small_file(path, "cell file")?;
         Cell::from_yaml(&text, path)
     }
 
@@ -780,6 +807,8 @@ impl Cell {
         let grid = v.grid(&file.grid, &file.budget)?;
         v.robot(&file.robot, &file.budget)?;
         let waypoints = v.trajectory(&file.trajectory, &file.budget)?;
+        v.products(&file, &grid)?;
+        v.polygon_sizes(&file)?;
         let components = v.components(&file.components, &grid)?;
         v.humans(&file.humans, &grid)?;
         v.areas(&file, &grid, &waypoints)?;
@@ -795,6 +824,19 @@ impl Cell {
     pub fn dir(&self) -> &Path {
         self.path.parent().unwrap_or(Path::new("."))
     }
+}
+
+/// Cell and measures files larger than this are refused unread: no honest one comes
+/// near it, and a YAML parser given a huge crafted file can take minutes.
+pub const MAX_YAML_BYTES: u64 = 4 * 1024 * 1024;
+
+/// Reads a cell or measures file, refusing it when it is larger than [`MAX_YAML_BYTES`].
+pub fn read_small_file(path: &Path, what: &str) -> Result<String, InputError> {
+    let size = std::fs::metadata(path).map_err(|e| InputError::new(path, "", format!("cannot read the {what}: {e}")))?.len();
+    if size > MAX_YAML_BYTES {
+        return Err(InputError::new(path, "", format!("the {what} is {size} bytes, over the limit of {MAX_YAML_BYTES}")));
+    }
+    std::fs::read_to_string(path).map_err(|e| InputError::new(path, "", format!("cannot read the {what}: {e}")))
 }
 
 /// Parses YAML into `T` with key paths in every error, NaN/inf refused, unknown keys
@@ -898,6 +940,34 @@ impl Validator<'_> {
             ));
         }
         Ok(Grid { origin_m: g.origin_m, cell_m: g.cell_m, nx: n[0], ny: n[1] })
+    }
+
+    /// The per-frame data the scene keeps grow with frames × cells and frames × points.
+    fn products(&self, file: &CellFile, grid: &Grid) -> Result<(), InputError> {
+        let b = &file.budget;
+        let frames = file.trajectory.frames;
+        let cells = frames.saturating_mul(grid.len());
+        if cells > b.max_frame_cells {
+            return Err(self.err("trajectory.frames", format!("{frames} frames × {} grid cells = {cells} is over the budget of {} (raise `budget.max_frame_cells` if you mean it)", grid.len(), b.max_frame_cells)));
+        }
+        let points = frames.saturating_mul(file.robot.surface_points);
+        if points > b.max_frame_points {
+            return Err(self.err("trajectory.frames", format!("{frames} frames × {} surface points = {points} is over the budget of {} (raise `budget.max_frame_points` if you mean it)", file.robot.surface_points, b.max_frame_points)));
+        }
+        Ok(())
+    }
+
+    fn polygon_sizes(&self, file: &CellFile) -> Result<(), InputError> {
+        let max = file.budget.max_polygon_points;
+        let polygons = file.areas.iter().enumerate().map(|(i, a)| (format!("areas[{i}].polygon"), a.polygon.len()))
+            .chain(file.mandatory_access.iter().enumerate().map(|(i, m)| (format!("mandatory_access[{i}].polygon"), m.polygon.len())))
+            .chain(file.components.iter().enumerate().filter_map(|(i, c)| c.polygon.as_ref().map(|p| (format!("components[{i}].polygon"), p.len()))));
+        for (key, n) in polygons {
+            if n > max {
+                return Err(self.err(key, format!("{n} corners is over the budget of {max} (raise `budget.max_polygon_points` if you mean it)")));
+            }
+        }
+        Ok(())
     }
 
     fn robot(&self, r: &RobotSpec, budget: &BudgetSpec) -> Result<(), InputError> {

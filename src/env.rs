@@ -253,7 +253,7 @@ pub struct Env {
 
 impl Env {
     pub fn new(spec: Arc<EnvSpec>) -> Env {
-        let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &[]);
+        let applied = spec.baseline_applied.clone();
         let figures = spec.baseline.clone();
         let tokens = Vec::with_capacity(spec.max_actions());
         let fence_cells = BitGrid::for_grid(&spec.cell.grid);
@@ -365,11 +365,16 @@ impl Env {
                 }
             }
         }
+        if !outcome.success && !outcome.terminated && self.tokens.len() >= spec.max_actions() {
+            // The last action may have finished a measure that no later action will
+            // complete: apply (or reject) it before the episode is cut off.
+            if let Some(open) = self.open.take() {
+                self.complete(open, &mut outcome);
+            }
+            outcome.truncated = !outcome.success;
+        }
         if outcome.success {
             outcome.terminated = true;
-        }
-        if !outcome.terminated && self.tokens.len() >= spec.max_actions() {
-            outcome.truncated = true;
         }
         outcome
     }

@@ -56,7 +56,7 @@ pub struct Inspection {
 /// What `inspect` reports of a built scene.
 pub fn inspect(cell: &Cell, scene: &Scene) -> Inspection {
     let robot = &scene.robot;
-    let moving = robot.moving_mass_kg(cell.file.robot.moving_mass);
+    let moving = robot.moving_mass_kg(cell.file.robot.moving_mass, scene.tcp.link);
     let frames = (0..scene.frames())
         .map(|t| FrameSummary {
             t: scene.times_s[t],

@@ -200,7 +200,8 @@ fn limits(
             let robot = riskrl::robot::Robot::load(&cell)?;
             let body = cell.file.risk.body_model(&cell.path)?;
             let r = &cell.file.robot;
-            (body, robot.moving_mass_kg(r.moving_mass), r.payload_kg, r.contact_area_m2)
+            let tcp = robot.link_index(&r.tcp.link).unwrap_or(robot.root);
+            (body, robot.moving_mass_kg(r.moving_mass, tcp), r.payload_kg, r.contact_area_m2)
         }
         (None, Some(m), Some(l)) => (BodyModel::iso_ts_15066(), m, l, contact_area.unwrap_or(1.0e-4)),
         _ => {

@@ -106,10 +106,13 @@ pub struct MeasuresFile {
 /// Highest z a TCP zone may reach: DESIGN §6 maps zone corners onto [0, 2.5 m].
 pub const ZONE_MAX_HEIGHT_M: f64 = 2.5;
 
+/// Most measures one file may hold: a workstation needs a handful, and each light
+/// curtain multiplies the work of an assessment.
+pub const MAX_MEASURES: usize = 64;
+
 /// Reads and validates a measures file against its cell.
 pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::new(path, "", format!("cannot read the measures file: {e}")))?;
+    let text = crate::cell::read_small_file(path, "measures file")?;
     let file: MeasuresFile = parse_yaml_strict(&text, path)?;
     if file.riskrl != crate::cell::SCHEMA_VERSION {
         return Err(InputError::new(
@@ -120,6 +123,9 @@ pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputErro
     }
     for (i, m) in file.measures.iter().enumerate() {
         validate_measure(m, cell).map_err(|(key, msg)| InputError::new(path, format!("measures[{i}].{key}"), msg))?;
+    }
+    if file.measures.len() > MAX_MEASURES {
+        return Err(InputError::new(path, "measures", format!("{} measures is over the limit of {MAX_MEASURES} for one file", file.measures.len())));
     }
     let zones = file.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
     let max_zones = cell.file.measures.tcp_zone.max_zones;
@@ -221,8 +227,10 @@ pub struct CurtainStatus {
 }
 
 impl CurtainStatus {
+    /// Effective at every frame of its window; a window that holds no frame never
+    /// monitors anything and does not count as effective.
     pub fn effective_in_window(&self) -> bool {
-        self.frames.iter().all(|f| f.effective)
+        !self.frames.is_empty() && self.frames.iter().all(|f| f.effective)
     }
 }
 
@@ -606,24 +614,28 @@ pub fn quick_refusal(
             if first_hit(scene, &cells, devices.physical_barrier.height_m).is_some() {
                 return Some(Refusal::BarrierHit);
             }
-            let mut blocked = scene.wc.clone();
-            blocked.union_with(&cells);
+            // With curtains standing, which frames a mandatory area is cut off at also
+            // depends on them: leave that to the full application.
+            if existing.iter().any(|m| matches!(m, Measure::DetectionBarrier(_))) {
+                return None;
+            }
+            // Without curtains the floor is the same at every frame: the new fence adds
+            // a cut-off mandatory area exactly when one reachable before is not after.
+            let mut before = scene.wc.clone();
             for m in existing {
                 if let Measure::PhysicalBarrier(e) = m {
-                    blocked.union_with(&barrier_cells(&scene.grid, &e.points, devices.physical_barrier.thickness_m));
+                    before.union_with(&barrier_cells(&scene.grid, &e.points, devices.physical_barrier.thickness_m));
                 }
             }
-            let mut haa = BitGrid::for_grid(&scene.grid);
-            crate::access::accessible_area(
-                &scene.grid,
-                &blocked,
-                model.clearance_m,
-                &model.entry,
-                &mut Default::default(),
-                &mut haa,
-            );
-            let cut_off = model.mandatory.iter().any(|(_, cells)| cells.iter_set().any(|(x, y)| !haa.get(x, y)));
-            cut_off.then_some(Refusal::MhaaBlocked)
+            let mut after = before.clone();
+            after.union_with(&cells);
+            let cut_off = |blocked: &BitGrid| -> Vec<bool> {
+                let mut haa = BitGrid::for_grid(&scene.grid);
+                crate::access::accessible_area(&scene.grid, blocked, model.clearance_m, &model.entry, &mut Default::default(), &mut haa);
+                model.mandatory.iter().map(|(_, cells)| cells.iter_set().any(|(x, y)| !haa.get(x, y))).collect()
+            };
+            let (was, is) = (cut_off(&before), cut_off(&after));
+            is.iter().zip(&was).any(|(now, then)| *now && !*then).then_some(Refusal::MhaaBlocked)
         }
         Measure::DetectionBarrier(b) => {
             let held = |t: usize| {
@@ -771,7 +783,7 @@ impl Applied {
                         f.actual_m,
                         f.required_m
                     ),
-                    None => format!("measure {}", c.measure + 1),
+                    None => format!("measure {}: its window holds no frame of the cycle, so it never monitors", c.measure + 1),
                 }
             })
             .collect();

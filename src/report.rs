@@ -426,6 +426,7 @@ fn render_measures(r: &Report) -> String {
                     .iter()
                     .min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)))
                 {
+                    None if m.effective == Some(false) => "NEVER monitors: its window holds no frame".to_string(),
                     None => "effective throughout its window".to_string(),
                     Some(f) => format!(
                         "NOT effective at {} frames (worst t = {:.2} s: {:.3} m, needs {:.3} m)",

@@ -207,7 +207,7 @@ impl RiskModel {
     pub fn new(cell: &Cell, scene: &Scene) -> Result<RiskModel, InputError> {
         let f = &cell.file;
         let body = f.risk.body_model(&cell.path)?;
-        let moving = scene.robot.moving_mass_kg(f.robot.moving_mass);
+        let moving = scene.robot.moving_mass_kg(f.robot.moving_mass, scene.tcp.link);
         let effective_mass_kg = effective_robot_mass_kg(moving, f.robot.payload_kg)
             .map_err(|e| InputError::new(&cell.path, "robot.moving_mass", e.to_string()))?;
         let mut permissible = Vec::with_capacity(12);
@@ -246,7 +246,7 @@ impl RiskModel {
                 }
             })
             .collect();
-        let mandatory = f
+        let mandatory: Vec<(String, BitGrid)> = f
             .mandatory_access
             .iter()
             .map(|m| {
@@ -255,6 +255,16 @@ impl RiskModel {
                 (m.name.clone(), cells)
             })
             .collect();
+        // A polygon that holds no cell centre would silently count for nothing.
+        let empty = |key: String| {
+            InputError::new(&cell.path, key, format!("the polygon holds no centre of a {} m grid cell: make it larger", grid.cell_m))
+        };
+        if let Some(i) = areas.iter().position(|a| a.cells.count() == 0) {
+            return Err(empty(format!("areas[{i}].polygon")));
+        }
+        if let Some(i) = mandatory.iter().position(|(_, c)| c.count() == 0) {
+            return Err(empty(format!("mandatory_access[{i}].polygon")));
+        }
         let mut reaches: Vec<f64> = Vec::new();
         let mut region_disc = [0usize; 12];
         for r in BodyRegion::ALL {

@@ -116,22 +116,32 @@ impl Robot {
         out
     }
 
-    /// Total mass moved by the first movable joint from the root, kg (the M of
-    /// ISO/TS 15066's m_R = M/2 + m_L with `moving_mass: auto`).
-    pub fn moved_mass_kg(&self) -> f64 {
-        self.order
+    /// Total mass moved by the first movable joint on the chain from the root to
+    /// `tcp_link`, kg (the M of ISO/TS 15066's m_R = M/2 + m_L with `moving_mass:
+    /// auto`). Following the TCP's chain keeps a side branch (a camera's pan joint,
+    /// say) from standing in for the arm.
+    pub fn moved_mass_kg(&self, tcp_link: usize) -> f64 {
+        let mut chain = Vec::new();
+        let mut link = tcp_link;
+        while let Some(j) = self.links[link].parent_joint {
+            chain.push(j);
+            link = self.joints[j].parent;
+        }
+        chain
             .iter()
+            .rev()
             .copied()
             .find(|&j| self.joints[j].kind.is_movable())
             .map(|j| self.links_below(j).iter().map(|&l| self.links[l].mass_kg).sum())
             .unwrap_or(0.0)
     }
 
-    /// M of m_R = M/2 + m_L, kg: as given in the cell file, or summed from the URDF.
-    pub fn moving_mass_kg(&self, spec: crate::cell::MovingMass) -> f64 {
+    /// M of m_R = M/2 + m_L, kg: as given in the cell file, or summed from the URDF
+    /// along the chain to `tcp_link`.
+    pub fn moving_mass_kg(&self, spec: crate::cell::MovingMass, tcp_link: usize) -> f64 {
         match spec {
             crate::cell::MovingMass::Kg(kg) => kg,
-            crate::cell::MovingMass::Auto => self.moved_mass_kg(),
+            crate::cell::MovingMass::Auto => self.moved_mass_kg(tcp_link),
         }
     }
 
@@ -217,7 +227,8 @@ impl Robot {
                 format!("the URDF has no link `{}`{hint}", f.robot.tcp.link),
             ));
         }
-        if matches!(f.robot.moving_mass, crate::cell::MovingMass::Auto) && self.moved_mass_kg() <= 0.0 {
+        let tcp_link = self.link_index(&f.robot.tcp.link).unwrap_or(self.root);
+        if matches!(f.robot.moving_mass, crate::cell::MovingMass::Auto) && self.moved_mass_kg(tcp_link) <= 0.0 {
             return Err(InputError::new(
                 &cell.path,
                 "robot.moving_mass",
@@ -267,9 +278,32 @@ fn build_robot(
                 InputError::new(path, format!("joint {}", j.name), format!("its {role} link `{name}` does not exist"))
             })
         };
+        let key = format!("joint {}", j.name);
+        let finite = |what: &str, values: &[f64]| {
+            if values.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                Err(InputError::new(path, &key, format!("its {what} has a NaN or infinite value")))
+            }
+        };
+        finite("origin", &[j.origin.xyz.0, j.origin.rpy.0].concat())?;
+        finite("axis", &j.axis.xyz.0)?;
         let axis = Vector3::from(j.axis.xyz.0);
         if kind.is_movable() && axis.norm() < 1e-12 {
-            return Err(InputError::new(path, format!("joint {}", j.name), "the joint axis is zero"));
+            return Err(InputError::new(path, &key, "the joint axis is zero"));
+        }
+        if kind == JointKind::Revolute || kind == JointKind::Prismatic {
+            finite("position limits", &[j.limit.lower, j.limit.upper])?;
+            if j.limit.lower > j.limit.upper {
+                return Err(InputError::new(
+                    path,
+                    &key,
+                    format!("its lower limit {} is above its upper limit {}", j.limit.lower, j.limit.upper),
+                ));
+            }
+        }
+        if kind.is_movable() && !(j.limit.velocity.is_finite() && j.limit.velocity >= 0.0) {
+            return Err(InputError::new(path, &key, format!("its velocity limit {} is not a usable speed", j.limit.velocity)));
         }
         let limits =
             (kind == JointKind::Revolute || kind == JointKind::Prismatic).then_some((j.limit.lower, j.limit.upper));
@@ -336,7 +370,7 @@ fn build_robot(
             ));
         }
     };
-    // Breadth-first from the root gives parents before children.
+    // Depth-first from the root gives parents before children.
     let mut order = Vec::with_capacity(joints.len());
     let mut frontier = vec![root];
     while let Some(link) = frontier.pop() {
@@ -346,6 +380,11 @@ fn build_robot(
                 frontier.push(j.child);
             }
         }
+    }
+    // Joints not reached form a loop apart from the tree.
+    if order.len() != joints.len() {
+        let lost = (0..joints.len()).find(|j| !order.contains(j)).map(|j| joints[j].name.clone()).unwrap_or_default();
+        return Err(InputError::new(path, format!("joint {lost}"), "the joint is not connected to the root: its links form a loop"));
     }
 
     let mut cache = MeshCache::default();
@@ -370,12 +409,14 @@ fn build_robot(
                 }
             }
         };
-        links.push(Link {
-            name: l.name.clone(),
-            mass_kg: l.inertial.mass.value.max(0.0),
-            parent_joint: parent_joint[li],
-            surface,
-        });
+        let mass_kg = l.inertial.mass.value;
+        if !mass_kg.is_finite() || mass_kg < 0.0 {
+            return Err(InputError::new(path, format!("link {}", l.name), format!("its mass {mass_kg} kg is not a usable mass")));
+        }
+        if !surface.triangles.is_empty() && surface.area() <= 0.0 {
+            warnings.push(format!("link `{}`: its {} geometry has no area, so no surface points lie on it", l.name, geometry.name()));
+        }
+        links.push(Link { name: l.name.clone(), mass_kg, parent_joint: parent_joint[li], surface });
     }
     Ok(Robot { name: urdf.name.clone(), links, joints, root, order, geometry, warnings })
 }

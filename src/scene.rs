@@ -315,16 +315,17 @@ impl Scene {
             .collect();
         scene.ro_lowest_m = lowest.into_iter().flatten().collect();
         debug_assert_eq!(scene.ro_lowest_m.len(), n_frames * cells);
-        let swept: Vec<(BitGrid, f64, f64)> = (0..n_frames)
+        // The travel bound is cheap; refuse absurd stopping data before any sweep.
+        let travels: Vec<f64> = (0..n_frames)
             .into_par_iter()
             .map(|t| {
                 let mut scratch = SweepScratch::new(&scene);
-                let mut g = BitGrid::for_grid(&scene.grid);
-                let (ts, travel) = scene.stopping_footprint(t, 1.0, &mut scratch, &mut g);
-                (g, ts, travel)
+                let q = scene.q_at(t);
+                scene.stopping.stop(&scene.robot, q, scene.qdot_at(t), 1.0, &mut scratch.stopped);
+                scene.max_point_travel_bound(scene.poses_at(t), q, &scratch.stopped)
             })
             .collect();
-        if let Some((t, (_, _, travel))) = swept.iter().enumerate().find(|(_, s)| s.2 > MAX_STOP_TRAVEL_M) {
+        if let Some((t, travel)) = travels.iter().enumerate().find(|(_, d)| **d > MAX_STOP_TRAVEL_M) {
             return Err(InputError::new(
                 &cell.path,
                 "robot.stopping",
@@ -334,8 +335,17 @@ impl Scene {
                 ),
             ));
         }
+        let swept: Vec<(BitGrid, f64)> = (0..n_frames)
+            .into_par_iter()
+            .map(|t| {
+                let mut scratch = SweepScratch::new(&scene);
+                let mut g = BitGrid::for_grid(&scene.grid);
+                let (ts, _) = scene.stopping_footprint(t, 1.0, &mut scratch, &mut g);
+                (g, ts)
+            })
+            .collect();
         scene.ro = ro;
-        for (t, (g, ts, _)) in swept.into_iter().enumerate() {
+        for (t, (g, ts)) in swept.into_iter().enumerate() {
             scene.stop_time_s[t] = ts;
             scene.sro.push(g);
         }
@@ -567,13 +577,25 @@ fn densify(mesh: &TriMesh, spacing: f64, link: u32, out: &mut LinkPoints) {
         }
     };
     for tri in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.corners(tri);
-        let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-        let m = (longest / spacing).ceil().max(1.0) as usize;
-        for i in 0..=m {
-            for j in 0..=(m - i) {
-                let (u, v) = (i as f64 / m as f64, j as f64 / m as f64);
-                keep(a + (b - a) * u + (c - a) * v, out);
+        let [p0, p1, p2] = mesh.corners(tri);
+        // Step along the longest and the shortest edge from their common corner: a long
+        // thin sliver then costs its length in points, not its length squared.
+        let edges = [(p1 - p0).norm(), (p2 - p1).norm(), (p0 - p2).norm()];
+        let longest = (0..3).max_by(|&x, &y| edges[x].total_cmp(&edges[y])).unwrap_or(0);
+        let shortest = (0..3).filter(|&k| k != longest).min_by(|&x, &y| edges[x].total_cmp(&edges[y])).unwrap_or(1);
+        let corner = |k: usize| [p0, p1, p2][k % 3];
+        // Edge k runs from corner k to corner k+1; the shared corner of two edges:
+        let shared = if (longest + 1) % 3 == shortest { (longest + 1) % 3 } else { longest };
+        let a = corner(shared);
+        let far = |edge: usize| if edge == shared { corner(edge + 1) } else { corner(edge) };
+        let (b, c) = (far(longest), far(shortest));
+        let mu = ((b - a).norm() / spacing).ceil().max(1.0) as usize;
+        let mv = ((c - a).norm() / spacing).ceil().max(1.0) as usize;
+        for i in 0..=mu {
+            let u = i as f64 / mu as f64;
+            let j_max = ((1.0 - u) * mv as f64 + 1e-9).floor() as usize;
+            for j in 0..=j_max {
+                keep(a + (b - a) * u + (c - a) * (j as f64 / mv as f64), out);
             }
         }
     }

@@ -44,7 +44,7 @@ fn ur5e_collision_stl_and_visual_collada_load_for_every_link() {
             "{name}: collision {cl:?}..{ch:?} vs visual {vl:?}..{vh:?}"
         );
     }
-    assert!((col.moved_mass_kg() - 17.7).abs() < 1e-9);
+    assert!((col.moved_mass_kg(col.link_index("tool0").unwrap()) - 17.7).abs() < 1e-9);
     assert_eq!(col.movable_joint_names().len(), 6);
 }
 
@@ -72,7 +72,7 @@ fn panda_meshes_and_primitives_with_mimic_fingers() {
         assert!(vis.links[vis.link_index(l).unwrap()].surface.area() > 0.01, "{l}");
     }
     // This franka_description has no <inertial>: `moving_mass: auto` must be refused.
-    assert_eq!(col.moved_mass_kg(), 0.0);
+    assert_eq!(col.moved_mass_kg(col.link_index("panda_hand_tcp").unwrap()), 0.0);
 }
 
 #[test]
