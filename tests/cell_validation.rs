@@ -331,3 +331,59 @@ fn light_curtain_settings_the_calculator_refuses_are_refused_at_load() {
         assert_eq!(err.key, key, "{err}");
     }
 }
+
+/// A copy of the example arm with one URDF line changed, and the UR5e test cell using it.
+fn cell_with_urdf_edit(name: &str, from: &str, to: &str) -> std::path::PathBuf {
+    let d = common::scratch_dir(name);
+    let urdf = std::fs::read_to_string(common::examples().join("robots/arm6/arm6.urdf")).unwrap();
+    assert!(urdf.contains(from), "arm6.urdf has no `{from}`");
+    std::fs::write(d.join("arm6.urdf"), urdf.replacen(from, to, 1)).unwrap();
+    let yaml = common::ur5e_cell_yaml().replace(&*common::shared().join("robots/ur5e/ur5e.urdf").to_string_lossy(), &d.join("arm6.urdf").to_string_lossy());
+    let path = d.join("cell.yaml");
+    std::fs::write(&path, yaml).unwrap();
+    path
+}
+
+#[test]
+fn broken_urdf_numbers_and_loops_exit_2() {
+    // The elbow's origin with its first coordinate made NaN.
+    let urdf = std::fs::read_to_string(common::examples().join("robots/arm6/arm6.urdf")).unwrap();
+    let origin = urdf.lines().skip_while(|l| !l.contains("name=\"elbow_joint\"")).find(|l| l.contains("<origin")).unwrap().trim();
+    let xyz_at = origin.find("xyz=\"").unwrap() + "xyz=\"".len();
+    let first_end = xyz_at + origin[xyz_at..].find(' ').unwrap();
+    let nan_origin = format!("{}nan{}", &origin[..xyz_at], &origin[first_end..]);
+    let path = cell_with_urdf_edit("urdf_nan", origin, &nan_origin);
+    let out = Command::new(env!("CARGO_BIN_EXE_riskrl")).arg("assess").arg(&path).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("elbow_joint") && err.contains("NaN"), "{err}");
+    // A joint loop apart from the tree.
+    let looped = "</robot>";
+    let extra = r#"<link name="x"/><link name="y"/><joint name="xy" type="fixed"><parent link="x"/><child link="y"/></joint><joint name="yx" type="fixed"><parent link="y"/><child link="x"/></joint></robot>"#;
+    let path = cell_with_urdf_edit("urdf_loop", looped, extra);
+    let out = Command::new(env!("CARGO_BIN_EXE_riskrl")).arg("inspect").arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("loop"));
+}
+
+#[test]
+fn resource_products_and_absurd_stopping_are_refused_quickly() {
+    let big = common::ur5e_cell_yaml().replace("cell: 0.05", "cell: 0.002").replace("frames: 20", "frames: 40");
+    let err = Cell::from_yaml(&big, &common::scratch_dir("product").join("cell.yaml")).unwrap_err();
+    assert!(err.message.contains("max_frame_cells"), "{err}");
+    let start = std::time::Instant::now();
+    let absurd = common::ur5e_cell_yaml().replace("angle: 0.31", "angle: 1.0e6").replace("frames: 20", "frames: 400");
+    let path = common::write_cell("absurd_stop", &absurd);
+    let err = Scene::build(&Cell::load(&path).unwrap()).err().expect("refused");
+    assert_eq!(err.key, "robot.stopping");
+    assert!(start.elapsed().as_secs_f64() < 30.0, "refusal took {:?}", start.elapsed());
+    let reach = common::ur5e_cell_yaml().replace("mandatory_access:", "risk: { body_overrides: { hand: { reach_m: 10000 } } }\nmandatory_access:");
+    let err = Cell::from_yaml(&reach, &common::scratch_dir("reach").join("cell.yaml")).unwrap_err();
+    assert_eq!(err.key, "risk.body_overrides.hand.reach_m");
+    let tiny = common::ur5e_cell_yaml().replace("[[1.0, -0.3], [1.3, -0.3], [1.3, 0.3], [1.0, 0.3]]", "[[1.01, 0.01], [1.02, 0.01], [1.02, 0.02]]");
+    let path = common::write_cell("tiny_area", &tiny);
+    let cell = Cell::load(&path).unwrap();
+    let scene = Scene::build(&cell).unwrap();
+    let err = riskrl::risk::RiskModel::new(&cell, &scene).err().expect("refused");
+    assert_eq!(err.key, "mandatory_access[0].polygon");
+}

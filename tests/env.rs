@@ -173,3 +173,16 @@ fn quick_refusals_agree_with_the_full_application() {
     }
     assert!(refused > 5 && kept > 5, "refused {refused}, kept {kept}");
 }
+
+#[test]
+fn truncation_applies_the_measure_the_last_action_finished() {
+    let cell = Cell::load(&common::examples().join("workspace-sharing/cell.yaml")).unwrap();
+    let mut cell = cell.clone();
+    cell.file.measures.max_actions = 2;
+    let spec = Arc::new(EnvSpec::new(&cell, small()).unwrap());
+    let mut env = Env::new(spec);
+    env.step(Action { kind: ActionType::Zone, p: [-0.5, -0.5, -0.5] });
+    let s = env.step(Action { kind: ActionType::Point, p: [0.5, 0.5, 0.5] });
+    assert!(s.truncated || s.terminated);
+    assert!(s.rejected || env.measures().len() == 1, "the zone was dropped");
+}
