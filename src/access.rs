@@ -18,42 +18,49 @@ const TOL_CELLS: f64 = 1e-9;
 pub struct AccessScratch {
     distance: Vec<f64>,
     dt: DistanceScratch,
+    blocked: Option<BitGrid>,
     centres: Option<BitGrid>,
     reached: Option<BitGrid>,
     stack: Vec<usize>,
 }
 
-/// Where people enter, as grid cells, resolved once per cell file.
+/// Where people enter, resolved once per cell file.
 #[derive(Debug, Clone)]
 pub struct Entry {
+    /// From anywhere outside the grid.
+    border: bool,
+    /// Entry cells on the grid (for entry segments).
     cells: BitGrid,
 }
 
 impl Entry {
     pub fn new(grid: &Grid, access: &Access) -> Entry {
         let mut cells = BitGrid::for_grid(grid);
-        match access {
-            Access::Border => {
-                for ix in 0..grid.nx {
-                    cells.set(ix, 0);
-                    cells.set(ix, grid.ny - 1);
-                }
-                for iy in 0..grid.ny {
-                    cells.set(0, iy);
-                    cells.set(grid.nx - 1, iy);
-                }
-            }
-            Access::Segments(segs) => {
-                for s in segs {
-                    rasterize_segment_supercover(grid, s[0], s[1], &mut cells);
-                }
+        if let Access::Segments(segs) = access {
+            for s in segs {
+                rasterize_segment_supercover(grid, s[0], s[1], &mut cells);
             }
         }
-        Entry { cells }
+        Entry { border: matches!(access, Access::Border), cells }
     }
 }
 
+/// A scratch grid of the given size, cleared.
+fn cleared(slot: &mut Option<BitGrid>, nx: usize, ny: usize) -> &mut BitGrid {
+    let g = slot.get_or_insert_with(|| BitGrid::new(nx, ny));
+    if g.nx != nx || g.ny != ny {
+        *g = BitGrid::new(nx, ny);
+    }
+    g.clear();
+    g
+}
+
 /// Computes HAA into `out` for the `blocked` cells.
+///
+/// The work runs on the grid padded with free floor a little wider than the
+/// clearance, because outside the grid is open floor: a person standing just outside
+/// covers cells at the grid's edge, and with `access: border` people arrive from the
+/// padding's outer ring.
 pub fn accessible_area(
     grid: &Grid,
     blocked: &BitGrid,
@@ -64,53 +71,66 @@ pub fn accessible_area(
 ) {
     let (nx, ny) = (grid.nx, grid.ny);
     let r_cells = clearance_m / grid.cell_m;
+    let pad = r_cells.ceil() as usize + 1;
+    let (px, py) = (nx + 2 * pad, ny + 2 * pad);
+    let padded = cleared(&mut scratch.blocked, px, py);
+    for (x, y) in blocked.iter_set() {
+        padded.set(x + pad, y + pad);
+    }
     // A centre is valid when its distance to the nearest blocked cell's edge is at
     // least the clearance: centre-to-centre distance minus half a cell.
-    squared_distance_transform(blocked, &mut scratch.distance, &mut scratch.dt);
-    let centres = scratch.centres.get_or_insert_with(|| BitGrid::new(nx, ny));
-    if centres.nx != nx || centres.ny != ny {
-        *centres = BitGrid::new(nx, ny);
-    }
-    centres.clear();
+    squared_distance_transform(padded, &mut scratch.distance, &mut scratch.dt);
+    let centres = cleared(&mut scratch.centres, px, py);
     let need = r_cells + 0.5;
-    for i in 0..nx * ny {
-        if !blocked.get_index(i) && scratch.distance[i] >= need * need - TOL_CELLS {
-            centres.set(i % nx, i / nx);
+    for i in 0..px * py {
+        if !padded.get_index(i) && scratch.distance[i] >= need * need - TOL_CELLS {
+            centres.set(i % px, i / px);
         }
     }
     // Flood fill over valid centres from the entry cells.
-    let reached = scratch.reached.get_or_insert_with(|| BitGrid::new(nx, ny));
-    if reached.nx != nx || reached.ny != ny {
-        *reached = BitGrid::new(nx, ny);
-    }
-    reached.clear();
+    let reached = cleared(&mut scratch.reached, px, py);
     scratch.stack.clear();
-    for (ix, iy) in entry.cells.iter_set() {
-        if centres.get(ix, iy) && !reached.get(ix, iy) {
-            reached.set(ix, iy);
-            scratch.stack.push(iy * nx + ix);
+    let seed = |x: usize, y: usize, reached: &mut BitGrid, stack: &mut Vec<usize>| {
+        if centres.get(x, y) && !reached.get(x, y) {
+            reached.set(x, y);
+            stack.push(y * px + x);
+        }
+    };
+    if entry.border {
+        for x in 0..px {
+            seed(x, 0, reached, &mut scratch.stack);
+            seed(x, py - 1, reached, &mut scratch.stack);
+        }
+        for y in 0..py {
+            seed(0, y, reached, &mut scratch.stack);
+            seed(px - 1, y, reached, &mut scratch.stack);
         }
     }
+    for (x, y) in entry.cells.iter_set() {
+        seed(x + pad, y + pad, reached, &mut scratch.stack);
+    }
     while let Some(i) = scratch.stack.pop() {
-        let (x, y) = ((i % nx) as i64, (i / nx) as i64);
+        let (x, y) = ((i % px) as i64, (i / px) as i64);
         for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
             let (qx, qy) = (x + dx, y + dy);
-            if qx < 0 || qy < 0 || qx >= nx as i64 || qy >= ny as i64 {
+            if qx < 0 || qy < 0 || qx >= px as i64 || qy >= py as i64 {
                 continue;
             }
             let (qx, qy) = (qx as usize, qy as usize);
             if centres.get(qx, qy) && !reached.get(qx, qy) {
                 reached.set(qx, qy);
-                scratch.stack.push(qy * nx + qx);
+                scratch.stack.push(qy * px + qx);
             }
         }
     }
     // Dilate the reached centres back by the clearance: the floor their bodies cover.
     squared_distance_transform(reached, &mut scratch.distance, &mut scratch.dt);
     out.clear();
-    for i in 0..nx * ny {
-        if !blocked.get_index(i) && scratch.distance[i] <= r_cells * r_cells + TOL_CELLS {
-            out.set(i % nx, i / nx);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            if !blocked.get(ix, iy) && scratch.distance[(iy + pad) * px + ix + pad] <= r_cells * r_cells + TOL_CELLS {
+                out.set(ix, iy);
+            }
         }
     }
 }
@@ -119,27 +139,25 @@ pub fn accessible_area(
 mod tests {
     use super::*;
 
-    /// A wall across the grid at x = 1.0 m with a gap of `gap_m` in the middle.
-    fn wall_with_gap(gap_m: f64) -> (Grid, BitGrid) {
+    /// A closed room (walls one cell thick, x and y from 1.0 to 2.0 m) with a gap of
+    /// `gap_m` in its left wall: is its middle reachable from outside the grid?
+    fn reachable_behind_wall(gap_m: f64) -> bool {
         let grid = Grid { origin_m: [0.0, 0.0], cell_m: 0.05, nx: 60, ny: 60 };
         let mut blocked = BitGrid::for_grid(&grid);
         let gap_cells = (gap_m / grid.cell_m).round() as usize;
-        let lo = (grid.ny - gap_cells) / 2;
-        for iy in 0..grid.ny {
-            if iy < lo || iy >= lo + gap_cells {
-                blocked.set(20, iy);
+        let lo = 30 - gap_cells / 2;
+        for k in 20..=40 {
+            blocked.set(k, 20);
+            blocked.set(k, 40);
+            blocked.set(40, k);
+            if k < lo || k >= lo + gap_cells {
+                blocked.set(20, k);
             }
         }
-        (grid, blocked)
-    }
-
-    fn reachable_behind_wall(gap_m: f64) -> bool {
-        let (grid, blocked) = wall_with_gap(gap_m);
-        // People enter only on the left edge.
-        let entry = Entry::new(&grid, &Access::Segments(vec![[[0.0, 0.0], [0.0, 3.0]]]));
+        let entry = Entry::new(&grid, &Access::Border);
         let mut out = BitGrid::for_grid(&grid);
         accessible_area(&grid, &blocked, 0.25, &entry, &mut AccessScratch::default(), &mut out);
-        out.get(40, 30)
+        out.get(30, 30)
     }
 
     #[test]
@@ -152,6 +170,22 @@ mod tests {
     fn gap_over_twice_the_clearance_is_open() {
         assert!(reachable_behind_wall(0.55));
         assert!(reachable_behind_wall(1.0));
+    }
+
+    #[test]
+    fn a_strip_between_a_component_and_the_grid_edge_is_reached_from_outside() {
+        // A box ending 0.2 m inside the grid edge: narrower than a person, but someone
+        // standing just outside the grid covers the strip.
+        let grid = Grid { origin_m: [0.0, 0.0], cell_m: 0.05, nx: 40, ny: 40 };
+        let mut blocked = BitGrid::for_grid(&grid);
+        for ix in 0..grid.nx {
+            for iy in 4..40 {
+                blocked.set(ix, iy);
+            }
+        }
+        let mut out = BitGrid::for_grid(&grid);
+        accessible_area(&grid, &blocked, 0.25, &Entry::new(&grid, &Access::Border), &mut AccessScratch::default(), &mut out);
+        assert_eq!(out.count(), 4 * 40, "the whole strip is accessible");
     }
 
     #[test]
