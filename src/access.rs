@@ -184,7 +184,14 @@ mod tests {
             }
         }
         let mut out = BitGrid::for_grid(&grid);
-        accessible_area(&grid, &blocked, 0.25, &Entry::new(&grid, &Access::Border), &mut AccessScratch::default(), &mut out);
+        accessible_area(
+            &grid,
+            &blocked,
+            0.25,
+            &Entry::new(&grid, &Access::Border),
+            &mut AccessScratch::default(),
+            &mut out,
+        );
         assert_eq!(out.count(), 4 * 40, "the whole strip is accessible");
     }
 

@@ -431,7 +431,11 @@ impl RiskSpec {
                 return Err(InputError::new(path, key, format!("unknown body region `{id}`{hint}")));
             };
             if change.reach_m.is_some_and(|r| r > MAX_REACH_M) {
-                return Err(InputError::new(path, format!("{key}.reach_m"), format!("a reach over {MAX_REACH_M} m is not a person's")));
+                return Err(InputError::new(
+                    path,
+                    format!("{key}.reach_m"),
+                    format!("a reach over {MAX_REACH_M} m is not a person's"),
+                ));
             }
             model = model
                 .with_override(region, change)
@@ -832,9 +836,14 @@ pub const MAX_YAML_BYTES: u64 = 4 * 1024 * 1024;
 
 /// Reads a cell or measures file, refusing it when it is larger than [`MAX_YAML_BYTES`].
 pub fn read_small_file(path: &Path, what: &str) -> Result<String, InputError> {
-    let size = std::fs::metadata(path).map_err(|e| InputError::new(path, "", format!("cannot read the {what}: {e}")))?.len();
+    let size =
+        std::fs::metadata(path).map_err(|e| InputError::new(path, "", format!("cannot read the {what}: {e}")))?.len();
     if size > MAX_YAML_BYTES {
-        return Err(InputError::new(path, "", format!("the {what} is {size} bytes, over the limit of {MAX_YAML_BYTES}")));
+        return Err(InputError::new(
+            path,
+            "",
+            format!("the {what} is {size} bytes, over the limit of {MAX_YAML_BYTES}"),
+        ));
     }
     std::fs::read_to_string(path).map_err(|e| InputError::new(path, "", format!("cannot read the {what}: {e}")))
 }
@@ -959,12 +968,31 @@ impl Validator<'_> {
 
     fn polygon_sizes(&self, file: &CellFile) -> Result<(), InputError> {
         let max = file.budget.max_polygon_points;
-        let polygons = file.areas.iter().enumerate().map(|(i, a)| (format!("areas[{i}].polygon"), a.polygon.len()))
-            .chain(file.mandatory_access.iter().enumerate().map(|(i, m)| (format!("mandatory_access[{i}].polygon"), m.polygon.len())))
-            .chain(file.components.iter().enumerate().filter_map(|(i, c)| c.polygon.as_ref().map(|p| (format!("components[{i}].polygon"), p.len()))));
+        let polygons = file
+            .areas
+            .iter()
+            .enumerate()
+            .map(|(i, a)| (format!("areas[{i}].polygon"), a.polygon.len()))
+            .chain(
+                file.mandatory_access
+                    .iter()
+                    .enumerate()
+                    .map(|(i, m)| (format!("mandatory_access[{i}].polygon"), m.polygon.len())),
+            )
+            .chain(
+                file.components
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, c)| c.polygon.as_ref().map(|p| (format!("components[{i}].polygon"), p.len()))),
+            );
         for (key, n) in polygons {
             if n > max {
-                return Err(self.err(key, format!("{n} corners is over the budget of {max} (raise `budget.max_polygon_points` if you mean it)")));
+                return Err(self.err(
+                    key,
+                    format!(
+                        "{n} corners is over the budget of {max} (raise `budget.max_polygon_points` if you mean it)"
+                    ),
+                ));
             }
         }
         Ok(())

@@ -13,7 +13,7 @@ use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::measures::{
     Applied, DetectionBarrier, EvaluationCache, Measure, PhysicalBarrier, Refusal, TcpZone, ZONE_MAX_HEIGHT_M,
-    apply_measures, apply_measures_cached, barrier_cells, quick_refusal, validate_measure,
+    apply_measures, apply_measures_cached, barrier_cells, in_window, quick_refusal, validate_measure,
 };
 use crate::risk::RiskModel;
 use crate::robot::Robot;
@@ -475,7 +475,7 @@ impl Env {
             put(3, &self.fence_cells);
             let time = spec.scene.times_s[t];
             for (window, bits) in &self.curtain_cells {
-                if time >= window[0] - 1e-9 && time <= window[1] + 1e-9 {
+                if in_window(Some(*window), time) {
                     put(4, bits);
                 }
             }
@@ -498,8 +498,7 @@ impl Env {
             let mut k = 0;
             for m in &self.measures {
                 if let Measure::TcpZone(z) = m {
-                    let active =
-                        z.active_s.is_none_or(|[a0, a1]| spec.scene.times_s[t] >= a0 && spec.scene.times_s[t] <= a1);
+                    let active = in_window(z.active_s, spec.scene.times_s[t]);
                     if active && 3 + 6 * k + 6 <= width {
                         let o = &mut row[3 + 6 * k..3 + 6 * k + 6];
                         o[0] = norm(z.min_m[0], g.origin_m[0], sx);

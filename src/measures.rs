@@ -125,7 +125,11 @@ pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputErro
         validate_measure(m, cell).map_err(|(key, msg)| InputError::new(path, format!("measures[{i}].{key}"), msg))?;
     }
     if file.measures.len() > MAX_MEASURES {
-        return Err(InputError::new(path, "measures", format!("{} measures is over the limit of {MAX_MEASURES} for one file", file.measures.len())));
+        return Err(InputError::new(
+            path,
+            "measures",
+            format!("{} measures is over the limit of {MAX_MEASURES} for one file", file.measures.len()),
+        ));
     }
     let zones = file.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
     let max_zones = cell.file.measures.tcp_zone.max_zones;
@@ -369,7 +373,8 @@ fn largest_acceptable_step(hint: usize, ok: &mut dyn FnMut(usize) -> bool) -> (u
 }
 
 /// Applies `measures` to the cell and assesses the result. TCP zone limits are found
-/// by bisection (risk is monotone in speed), each zone in turn until none changes.
+/// by a search on a fixed ladder of ratios (risk is monotone in speed), each zone in
+/// turn until none changes.
 pub fn apply_measures(cell: &Cell, scene: &Scene, model: &RiskModel, measures: &[Measure]) -> Applied {
     apply_measures_cached(cell, scene, model, measures, &mut EvaluationCache::default(), &[])
 }
@@ -495,7 +500,9 @@ pub fn apply_measures_cached(
     Applied { conditions, barrier_hits, curtains, zones: zone_status, assessment }
 }
 
-fn in_window(w: Option<[f64; 2]>, t: f64) -> bool {
+/// Is time `t` in the window `w` (all cycle when `None`), with a tolerance for times
+/// written with a few decimals?
+pub fn in_window(w: Option<[f64; 2]>, t: f64) -> bool {
     w.is_none_or(|[a, b]| t >= a - 1e-9 && t <= b + 1e-9)
 }
 
@@ -631,7 +638,14 @@ pub fn quick_refusal(
             after.union_with(&cells);
             let cut_off = |blocked: &BitGrid| -> Vec<bool> {
                 let mut haa = BitGrid::for_grid(&scene.grid);
-                crate::access::accessible_area(&scene.grid, blocked, model.clearance_m, &model.entry, &mut Default::default(), &mut haa);
+                crate::access::accessible_area(
+                    &scene.grid,
+                    blocked,
+                    model.clearance_m,
+                    &model.entry,
+                    &mut Default::default(),
+                    &mut haa,
+                );
                 model.mandatory.iter().map(|(_, cells)| cells.iter_set().any(|(x, y)| !haa.get(x, y))).collect()
             };
             let (was, is) = (cut_off(&before), cut_off(&after));
@@ -783,7 +797,10 @@ impl Applied {
                         f.actual_m,
                         f.required_m
                     ),
-                    None => format!("measure {}: its window holds no frame of the cycle, so it never monitors", c.measure + 1),
+                    None => format!(
+                        "measure {}: its window holds no frame of the cycle, so it never monitors",
+                        c.measure + 1
+                    ),
                 }
             })
             .collect();

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3};
 
 /// A triangle soup in some frame, metres.
 #[derive(Debug, Clone, Default)]
@@ -205,11 +205,6 @@ fn is_binary_stl(bytes: &[u8]) -> bool {
     }
     let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
     bytes.len() as u64 == 84 + 50 * n
-}
-
-/// The axis-aligned half extents of a mesh's vertices around the origin, m.
-pub fn max_extent(mesh: &TriMesh) -> Vector3<f64> {
-    mesh.vertices.iter().fold(Vector3::zeros(), |acc, v| acc.sup(&v.coords.abs()))
 }
 
 #[cfg(test)]

@@ -257,7 +257,11 @@ impl RiskModel {
             .collect();
         // A polygon that holds no cell centre would silently count for nothing.
         let empty = |key: String| {
-            InputError::new(&cell.path, key, format!("the polygon holds no centre of a {} m grid cell: make it larger", grid.cell_m))
+            InputError::new(
+                &cell.path,
+                key,
+                format!("the polygon holds no centre of a {} m grid cell: make it larger", grid.cell_m),
+            )
         };
         if let Some(i) = areas.iter().position(|a| a.cells.count() == 0) {
             return Err(empty(format!("areas[{i}].polygon")));

@@ -303,7 +303,11 @@ fn build_robot(
             }
         }
         if kind.is_movable() && !(j.limit.velocity.is_finite() && j.limit.velocity >= 0.0) {
-            return Err(InputError::new(path, &key, format!("its velocity limit {} is not a usable speed", j.limit.velocity)));
+            return Err(InputError::new(
+                path,
+                &key,
+                format!("its velocity limit {} is not a usable speed", j.limit.velocity),
+            ));
         }
         let limits =
             (kind == JointKind::Revolute || kind == JointKind::Prismatic).then_some((j.limit.lower, j.limit.upper));
@@ -384,7 +388,11 @@ fn build_robot(
     // Joints not reached form a loop apart from the tree.
     if order.len() != joints.len() {
         let lost = (0..joints.len()).find(|j| !order.contains(j)).map(|j| joints[j].name.clone()).unwrap_or_default();
-        return Err(InputError::new(path, format!("joint {lost}"), "the joint is not connected to the root: its links form a loop"));
+        return Err(InputError::new(
+            path,
+            format!("joint {lost}"),
+            "the joint is not connected to the root: its links form a loop",
+        ));
     }
 
     let mut cache = MeshCache::default();
@@ -411,10 +419,18 @@ fn build_robot(
         };
         let mass_kg = l.inertial.mass.value;
         if !mass_kg.is_finite() || mass_kg < 0.0 {
-            return Err(InputError::new(path, format!("link {}", l.name), format!("its mass {mass_kg} kg is not a usable mass")));
+            return Err(InputError::new(
+                path,
+                format!("link {}", l.name),
+                format!("its mass {mass_kg} kg is not a usable mass"),
+            ));
         }
         if !surface.triangles.is_empty() && surface.area() <= 0.0 {
-            warnings.push(format!("link `{}`: its {} geometry has no area, so no surface points lie on it", l.name, geometry.name()));
+            warnings.push(format!(
+                "link `{}`: its {} geometry has no area, so no surface points lie on it",
+                l.name,
+                geometry.name()
+            ));
         }
         links.push(Link { name: l.name.clone(), mass_kg, parent_joint: parent_joint[li], surface });
     }

@@ -338,7 +338,10 @@ fn cell_with_urdf_edit(name: &str, from: &str, to: &str) -> std::path::PathBuf {
     let urdf = std::fs::read_to_string(common::examples().join("robots/arm6/arm6.urdf")).unwrap();
     assert!(urdf.contains(from), "arm6.urdf has no `{from}`");
     std::fs::write(d.join("arm6.urdf"), urdf.replacen(from, to, 1)).unwrap();
-    let yaml = common::ur5e_cell_yaml().replace(&*common::shared().join("robots/ur5e/ur5e.urdf").to_string_lossy(), &d.join("arm6.urdf").to_string_lossy());
+    let yaml = common::ur5e_cell_yaml().replace(
+        &*common::shared().join("robots/ur5e/ur5e.urdf").to_string_lossy(),
+        &d.join("arm6.urdf").to_string_lossy(),
+    );
     let path = d.join("cell.yaml");
     std::fs::write(&path, yaml).unwrap();
     path
@@ -348,7 +351,12 @@ fn cell_with_urdf_edit(name: &str, from: &str, to: &str) -> std::path::PathBuf {
 fn broken_urdf_numbers_and_loops_exit_2() {
     // The elbow's origin with its first coordinate made NaN.
     let urdf = std::fs::read_to_string(common::examples().join("robots/arm6/arm6.urdf")).unwrap();
-    let origin = urdf.lines().skip_while(|l| !l.contains("name=\"elbow_joint\"")).find(|l| l.contains("<origin")).unwrap().trim();
+    let origin = urdf
+        .lines()
+        .skip_while(|l| !l.contains("name=\"elbow_joint\""))
+        .find(|l| l.contains("<origin"))
+        .unwrap()
+        .trim();
     let xyz_at = origin.find("xyz=\"").unwrap() + "xyz=\"".len();
     let first_end = xyz_at + origin[xyz_at..].find(' ').unwrap();
     let nan_origin = format!("{}nan{}", &origin[..xyz_at], &origin[first_end..]);
@@ -377,13 +385,15 @@ fn resource_products_and_absurd_stopping_are_refused_quickly() {
     let err = Scene::build(&Cell::load(&path).unwrap()).err().expect("refused");
     assert_eq!(err.key, "robot.stopping");
     assert!(start.elapsed().as_secs_f64() < 30.0, "refusal took {:?}", start.elapsed());
-    let reach = common::ur5e_cell_yaml().replace("mandatory_access:", "risk: { body_overrides: { hand: { reach_m: 10000 } } }\nmandatory_access:");
+    let reach = common::ur5e_cell_yaml()
+        .replace("mandatory_access:", "risk: { body_overrides: { hand: { reach_m: 10000 } } }\nmandatory_access:");
     let err = Cell::from_yaml(&reach, &common::scratch_dir("reach").join("cell.yaml")).unwrap_err();
     assert_eq!(err.key, "risk.body_overrides.hand.reach_m");
-    let tiny = common::ur5e_cell_yaml().replace("[[1.0, -0.3], [1.3, -0.3], [1.3, 0.3], [1.0, 0.3]]", "[[1.01, 0.01], [1.02, 0.01], [1.02, 0.02]]");
+    let tiny = common::ur5e_cell_yaml()
+        .replace("[[1.0, -0.3], [1.3, -0.3], [1.3, 0.3], [1.0, 0.3]]", "[[1.01, 0.01], [1.02, 0.01], [1.02, 0.02]]");
     let path = common::write_cell("tiny_area", &tiny);
     let cell = Cell::load(&path).unwrap();
     let scene = Scene::build(&cell).unwrap();
-    let err = riskrl::risk::RiskModel::new(&cell, &scene).err().expect("refused");
+    let err = riskrl::risk::RiskModel::new(&cell, &scene).expect_err("refused");
     assert_eq!(err.key, "mandatory_access[0].polygon");
 }
