@@ -998,8 +998,9 @@ fn assess_frame(
                 // Skull/forehead and face: no speed makes contact acceptable (DESIGN §4.5,
                 // ISO/TS 15066 A.3.2), whatever the body model says of their limits.
                 let head = matches!(region, BodyRegion::Skull | BodyRegion::Face);
-                let permissible = if head { None } else { model.permissible[region.index()].for_contact(contact) };
-                let rho = permissible.map(|vp| speed / vp);
+                let speeds = &model.permissible[region.index()];
+                let permissible = if head { None } else { speeds.for_contact(contact) };
+                let rho = if head { None } else { speeds.speed_ratio(contact, speed) };
                 let se = severity(rho);
                 let fr = exposure_factor(area.exposure);
                 let pr = probability_factor(po);

@@ -77,13 +77,17 @@ fn direct_collaboration_clamps_hands_on_the_shared_table() {
 }
 
 #[test]
-fn po_is_a_probability_and_r_grid_matches_hazards() {
+fn risk_grid_and_sums_agree_with_the_hazards() {
     let run = run(&example("workspace-sharing"));
     let a = &run.assessment;
-    assert!(a.po_sum > 0.0);
+    // PO per (region, frame, point) is at most 1, so its sum is bounded by the entries.
+    assert!(a.po_sum > 0.0 && a.po_sum <= a.r_entries as f64);
+    // The grid holds the contacts of points over the grid; hazards may add points just
+    // outside it, so the grid's worst is at most the hazards' worst, and here equal.
     let grid_max = a.r_grid.iter().copied().max().unwrap_or(0);
-    assert_eq!(grid_max, a.max_risk.min(grid_max.max(a.max_risk)));
-    assert!(a.r_entries > 0 && a.r_sum >= a.r_entries);
+    assert_eq!(grid_max, a.max_risk);
+    assert_eq!(a.frame_max_level.iter().copied().max(), Some(a.max_risk));
+    assert!(a.r_entries > 0 && a.r_sum >= a.r_entries && a.r_sum <= 5 * a.r_entries);
     // HAA never includes a component cell.
     for h in &a.haa {
         assert!(!h.intersects(&run.scene.wc));
