@@ -87,7 +87,7 @@ impl GeometryKind {
 /// `moving_mass`: a number of kilograms, or `auto`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MovingMass {
-    /// Sum of the URDF masses of the links moved by the first movable joint.
+    /// Sum of the URDF masses of the links moved by the first movable joint on the chain from the root to the TCP link.
     Auto,
     Kg(f64),
 }
