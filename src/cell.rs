@@ -851,6 +851,13 @@ pub fn read_small_file(path: &Path, what: &str) -> Result<String, InputError> {
 /// Parses YAML into `T` with key paths in every error, NaN/inf refused, unknown keys
 /// refused with a "did you mean" hint. Shared by the cell and the measures files.
 pub fn parse_yaml_strict<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T, InputError> {
+    if let Some(line) = too_deep(text) {
+        return Err(InputError::new(
+            path,
+            "",
+            format!("not valid YAML (line {line}): brackets nested deeper than {MAX_FLOW_DEPTH} levels"),
+        ));
+    }
     let tree: serde_norway::Value = serde_norway::from_str(text).map_err(|e| {
         let at = e.location().map(|l| format!(" (line {}, column {})", l.line(), l.column())).unwrap_or_default();
         InputError::new(path, "", format!("not valid YAML{at}: {e}"))
@@ -863,6 +870,40 @@ pub fn parse_yaml_strict<T: serde::de::DeserializeOwned>(text: &str, path: &Path
         let key = if key == "." { String::new() } else { key };
         InputError::new(path, key, explain_serde_error(&e.inner().to_string()))
     })
+}
+
+/// Deepest nesting of `[` and `{` a cell or measures file may use: real files need
+/// three or four, and the YAML parser is slow to refuse thousands.
+const MAX_FLOW_DEPTH: usize = 64;
+
+/// The line where flow brackets first nest deeper than [`MAX_FLOW_DEPTH`] (brackets
+/// inside quotes and comments do not count).
+fn too_deep(text: &str) -> Option<usize> {
+    let (mut depth, mut line) = (0usize, 1usize);
+    let mut quote: Option<char> = None;
+    let mut comment = false;
+    for c in text.chars() {
+        match (c, quote) {
+            ('\n', _) => {
+                line += 1;
+                comment = false;
+            }
+            _ if comment => {}
+            (q, Some(open)) if q == open => quote = None,
+            (_, Some(_)) => {}
+            ('"' | '\'', None) => quote = Some(c),
+            ('#', None) => comment = true,
+            ('[' | '{', None) => {
+                depth += 1;
+                if depth > MAX_FLOW_DEPTH {
+                    return Some(line);
+                }
+            }
+            (']' | '}', None) => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    None
 }
 
 /// Key path of the first NaN or infinite number in a YAML tree.

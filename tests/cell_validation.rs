@@ -26,6 +26,12 @@ fn cases() -> Vec<Case> {
     vec![
         case("YAML syntax", "grid: {", "grid: {{", &["not valid YAML", "line"]),
         case(
+            "brackets nested absurdly deep",
+            "name: ur5e-test",
+            format!("name: {}", "[".repeat(5000)),
+            &["nested deeper than 64"],
+        ),
+        case(
             "unknown key with hint",
             "surface_points: 800",
             "surface_point: 800",
