@@ -150,7 +150,7 @@ fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Opt
             let applied = apply_measures(&cell, &scene, &model, list);
             (Report::with_measures(&cell, &scene, &model, list, &applied, &before), Some((applied, list)))
         }
-        None => (Report::new(&cell, &scene, &model, &baseline, &before, Vec::new()), None),
+        None => (Report::new(&cell, &scene, &model, &baseline, &before), None),
     };
     // Everything is rendered before anything is written: no partial output.
     let text = match format {

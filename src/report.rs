@@ -75,15 +75,8 @@ pub struct Report {
 
 impl Report {
     /// The report of the cell without measures.
-    pub fn new(
-        cell: &Cell,
-        scene: &Scene,
-        model: &RiskModel,
-        cond: &Conditions,
-        a: &Assessment,
-        extra_checks: Vec<Check>,
-    ) -> Report {
-        Report::with_volume(cell, scene, model, cond, a, extra_checks, 0.0)
+    pub fn new(cell: &Cell, scene: &Scene, model: &RiskModel, cond: &Conditions, a: &Assessment) -> Report {
+        Report::with_volume(cell, scene, model, cond, a, Vec::new(), 0.0)
     }
 
     /// The report of the cell with measures applied, and the summary without them.
@@ -96,7 +89,7 @@ impl Report {
         before: &Assessment,
     ) -> Report {
         let baseline = Conditions::baseline(cell, scene);
-        let before = Report::new(cell, scene, model, &baseline, before, Vec::new()).summary;
+        let before = Report::new(cell, scene, model, &baseline, before).summary;
         let checks = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio);
         let mut r = Report::with_volume(
             cell,

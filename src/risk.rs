@@ -146,6 +146,8 @@ pub struct RiskModel {
     component_hits: Vec<Option<SurfaceHit>>,
     /// Components come first among the conditions' surfaces.
     component_count: usize,
+    /// The largest ISO 13854 gap of the body model, m: how far ahead rays look.
+    max_gap_m: f64,
     /// The static part of every (frame, point): where it is on the padded and the real
     /// grid, and which (area, region) pairs have it in their height band. Measures only
     /// slow the robot and change the floor, so each evaluation starts from this table.
@@ -318,6 +320,7 @@ impl RiskModel {
             pad,
             component_hits,
             component_count: cell.components.len(),
+            max_gap_m: max_gap,
             points,
         })
     }
@@ -936,7 +939,7 @@ fn assess_frame(
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
     let np = scene.points.len();
     let sr = cond.speed_ratio[t];
-    let max_gap = BodyRegion::ALL.iter().map(|r| model.body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
+    let max_gap = model.max_gap_m;
     for n in 0..np {
         let i = t * np + n;
         let pairs = &table.pairs[table.pair_start[i] as usize..table.pair_start[i + 1] as usize];

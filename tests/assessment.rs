@@ -25,7 +25,7 @@ fn run(cell: &Cell) -> Run {
     let model = RiskModel::new(cell, &scene).unwrap();
     let conditions = Conditions::baseline(cell, &scene);
     let assessment = assess(&scene, &model, &conditions);
-    let report = Report::new(cell, &scene, &model, &conditions, &assessment, Vec::new());
+    let report = Report::new(cell, &scene, &model, &conditions, &assessment);
     Run { scene, model, conditions, assessment, report }
 }
 
