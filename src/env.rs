@@ -25,6 +25,9 @@ pub const ACTION_TYPES: [&str; 5] = ["PB", "DB", "TCP", "P+", "END"];
 pub const CHANNELS: [&str; 8] = ["WC", "RO", "SRO", "PBO", "DBO", "HAA", "MHAA", "R/5"];
 /// Width of an executed-action token: one-hot type and three parameters.
 pub const ACTION_TOKEN: usize = 8;
+/// A frame's TCP row: its position (3 values), then 6 values per zone slot.
+pub const TCP_ROW_BASE: usize = 3;
+pub const TCP_ROW_PER_ZONE: usize = 6;
 
 /// The kind of an action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -220,7 +223,7 @@ impl EnvSpec {
     }
 
     pub fn tcp_width(&self) -> usize {
-        3 + 6 * self.cell.file.measures.tcp_zone.max_zones
+        TCP_ROW_BASE + TCP_ROW_PER_ZONE * self.cell.file.measures.tcp_zone.max_zones
     }
 }
 

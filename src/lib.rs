@@ -27,6 +27,7 @@ pub mod learn;
 pub mod limits;
 pub mod measures;
 pub mod mesh;
+pub mod onnx;
 pub mod propose;
 pub mod report;
 pub mod risk;

@@ -5,6 +5,7 @@
 //! (H-PPO, Fan et al. 2019).
 
 use std::collections::VecDeque;
+use std::time::{Duration, Instant};
 
 use tch::{Device, Kind, Tensor, nn, nn::OptimizerConfig};
 
@@ -102,6 +103,11 @@ pub struct UpdateStats {
     /// max |ratio − 1| on the first minibatch of the first epoch: 0 unless the
     /// log-probabilities at update time differ from those at rollout time.
     pub first_ratio_deviation: f64,
+    /// Where the iteration's wall time went: stepping and observing the environments,
+    /// the network's forward passes during the rollout, and the update.
+    pub env_s: f64,
+    pub forward_s: f64,
+    pub update_s: f64,
 }
 
 /// One finished episode.
@@ -234,14 +240,20 @@ impl<N: ActorCritic> Ppo<N> {
             self.config.learning_rate
         };
         self.opt.set_lr(lr);
-        let last_values = self.collect(env);
+        let started = Instant::now();
+        let (last_values, env_time) = self.collect(env);
+        let collected = Instant::now();
         let mut stats = self.update(&last_values);
         stats.learning_rate = lr;
+        stats.env_s = env_time.as_secs_f64();
+        stats.forward_s = (collected - started).saturating_sub(env_time).as_secs_f64();
+        stats.update_s = collected.elapsed().as_secs_f64();
         stats
     }
 
-    /// Fills the rollout; returns V of the observations after its last step.
-    fn collect(&mut self, env: &mut impl VecEnvironment) -> Vec<f32> {
+    /// Fills the rollout; returns V of the observations after its last step and the
+    /// time spent in the environments.
+    fn collect(&mut self, env: &mut impl VecEnvironment) -> (Vec<f32>, Duration) {
         let _guard = tch::no_grad_guard();
         let e = env.num_envs();
         let (l, k, p) = (self.shape.obs_len(), self.shape.action_types, self.shape.params);
@@ -251,8 +263,11 @@ impl<N: ActorCritic> Ppo<N> {
         let mut final_obs = vec![0f32; e * l];
         let mut out = vec![Outcome::default(); e];
         self.rollout.clear();
+        let mut env_time = Duration::ZERO;
         for _ in 0..self.config.num_steps {
+            let t0 = Instant::now();
             env.observe(&mut obs, &mut type_mask, &mut param_use);
+            env_time += t0.elapsed();
             let x = self.rows(&obs, e);
             let (tm, pu) = self.masks(&type_mask, &param_use, e);
             let heads = self.net.forward(&x);
@@ -278,7 +293,9 @@ impl<N: ActorCritic> Ppo<N> {
                 );
                 self.rollout.push_action(kinds_v[i], &params_v[i * p..(i + 1) * p], logp_v[i], value_v[i]);
             }
+            let t0 = Instant::now();
             env.step(&kinds_v, &params_v, &mut out, &mut final_obs);
+            env_time += t0.elapsed();
             let bootstrap = self.truncation_values(&out, &final_obs);
             for (i, o) in out.iter().enumerate() {
                 self.running_return[i] += o.reward;
@@ -290,9 +307,11 @@ impl<N: ActorCritic> Ppo<N> {
             }
             self.global_step += e as u64;
         }
+        let t0 = Instant::now();
         env.observe(&mut obs, &mut type_mask, &mut param_use);
+        env_time += t0.elapsed();
         let last = self.net.forward(&self.rows(&obs, e)).value;
-        Vec::try_from(&last.to_device(Device::Cpu)).expect("values")
+        (Vec::try_from(&last.to_device(Device::Cpu)).expect("values"), env_time)
     }
 
     /// V(final observation) for truncated episodes (0 elsewhere): a time limit the

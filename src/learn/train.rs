@@ -114,6 +114,7 @@ impl Trainer {
     /// Loads every cell (exit 2 for one that does not load, before any training) and
     /// builds a fresh network, or the checkpoint's with `--resume`.
     pub fn new(options: TrainOptions) -> Result<Trainer, Error> {
+        keep_freed_memory();
         if options.cells.is_empty() {
             return Err(usage("CELL", "name at least one cell file to train on".into()));
         }
@@ -263,6 +264,9 @@ impl Trainer {
             "clipfrac": s.clip_fraction,
             "explained_variance": s.explained_variance,
             "learning_rate": s.learning_rate,
+            "env_s": s.env_s,
+            "forward_s": s.forward_s,
+            "update_s": s.update_s,
             "deterministic": evaluations,
         });
         let path = self.options.out.join(METRICS);
@@ -329,6 +333,22 @@ impl Trainer {
     /// The measures file of the best deterministic episode of cell `i`, once one is accepted.
     pub fn best_measures_path(&self, i: usize) -> Option<&Path> {
         self.cells[i].best_return.map(|_| self.cells[i].measures_path.as_path())
+    }
+}
+
+/// Every rollout step and minibatch allocates and frees tensors of megabytes. glibc
+/// serves blocks over its mmap threshold (128 KiB to 32 MiB, adapting) by mmap and
+/// hands them back at free, so each one costs page faults: measured here, 15.6 s of
+/// 22.7 s were system time on 2 048 steps. Raising the threshold and the trim
+/// threshold keeps freed blocks in the heap for reuse (the same run: 1.5 s system
+/// time, 94 → 137 steps/s).
+fn keep_freed_memory() {
+    const ONE_GIB: i32 = 1 << 30;
+    // SAFETY: mallopt only sets allocator parameters; it is called before the
+    // training allocates and takes plain integers.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, ONE_GIB);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, ONE_GIB);
     }
 }
 

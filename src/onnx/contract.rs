@@ -1,0 +1,286 @@
+//! The contract between a trained policy file and `riskrl propose` (docs/training.md,
+//! "The ONNX contract"): the names and shapes of the graph's inputs and outputs, and
+//! the metadata properties that say which observations the network reads and which
+//! cells it was trained on.
+//!
+//! Inputs (f32, batch first): `grids [B, N_T, C, N_H, N_W]`, `tcp [B, N_T, N_TCP]`,
+//! `actions [B, N_max, A]`, `mask [B, K]` (1 for a valid action type, 0 otherwise).
+//! Outputs: `type_logits [B, K]` (invalid types set to −1e9), `param_mean [B, K, P]`,
+//! `param_log_std [K, P]`, `value [B]`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::{ACTION_TOKEN, ACTION_TYPES, CHANNELS, EnvConfig, EnvSpec, TCP_ROW_BASE, TCP_ROW_PER_ZONE};
+
+pub const INPUT_GRIDS: &str = "grids";
+pub const INPUT_TCP: &str = "tcp";
+pub const INPUT_ACTIONS: &str = "actions";
+pub const INPUT_MASK: &str = "mask";
+pub const OUTPUT_TYPE_LOGITS: &str = "type_logits";
+pub const OUTPUT_PARAM_MEAN: &str = "param_mean";
+pub const OUTPUT_PARAM_LOG_STD: &str = "param_log_std";
+pub const OUTPUT_VALUE: &str = "value";
+
+/// The logit an invalid action type gets: its probability is exactly 0 in f32.
+pub const MASKED_LOGIT: f32 = -1e9;
+
+/// Parameters per action (P).
+pub const PARAMS: usize = 3;
+
+/// Version of this contract; a policy file of another version is refused.
+pub const CONTRACT_VERSION: u32 = 1;
+
+/// Largest cell file digested (the cell loader's own cap is smaller).
+const DIGEST_MAX_BYTES: u64 = 16 << 20;
+
+/// A cell the policy was trained on: its name and the SHA-256 of its file's bytes.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TrainedCell {
+    pub name: String,
+    pub sha256: String,
+}
+
+/// How the policy was trained (metadata `riskrl.training`, JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingSummary {
+    pub cells: Vec<TrainedCell>,
+    pub steps: u64,
+    pub seed: u64,
+    pub envs: usize,
+    pub wall_s: f64,
+}
+
+/// Everything the metadata properties of a policy file say.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyMetadata {
+    pub riskrl_version: String,
+    pub contract: u32,
+    /// The policy resolution: frames, floor grid and surface points of the
+    /// environment the network was trained in.
+    pub env: EnvConfig,
+    pub channels: Vec<String>,
+    pub tcp_width: usize,
+    pub max_actions: usize,
+    pub action_token: usize,
+    pub action_types: Vec<String>,
+    pub params: usize,
+    pub training: TrainingSummary,
+}
+
+/// The metadata keys, in the order they are written.
+const KEYS: [&str; 13] = [
+    "riskrl.version",
+    "riskrl.contract",
+    "riskrl.frames",
+    "riskrl.rows",
+    "riskrl.cols",
+    "riskrl.surface_points",
+    "riskrl.channels",
+    "riskrl.tcp_width",
+    "riskrl.max_actions",
+    "riskrl.action_token",
+    "riskrl.action_types",
+    "riskrl.params",
+    "riskrl.training",
+];
+
+impl PolicyMetadata {
+    /// The metadata of a policy trained on environments of `spec`'s sizes.
+    pub fn for_spec(spec: &EnvSpec, training: TrainingSummary) -> PolicyMetadata {
+        PolicyMetadata {
+            riskrl_version: env!("CARGO_PKG_VERSION").into(),
+            contract: CONTRACT_VERSION,
+            env: spec.config,
+            channels: CHANNELS.iter().map(|c| c.to_string()).collect(),
+            tcp_width: spec.tcp_width(),
+            max_actions: spec.cell.file.measures.max_actions,
+            action_token: ACTION_TOKEN,
+            action_types: ACTION_TYPES.iter().map(|c| c.to_string()).collect(),
+            params: PARAMS,
+            training,
+        }
+    }
+
+    /// `(key, value)` pairs for the model's `metadata_props`.
+    pub fn to_props(&self) -> Vec<(String, String)> {
+        let training = serde_json::to_string(&self.training).expect("plain data serialises");
+        let values = [
+            self.riskrl_version.clone(),
+            self.contract.to_string(),
+            self.env.frames.to_string(),
+            self.env.rows.to_string(),
+            self.env.cols.to_string(),
+            self.env.surface_points.to_string(),
+            self.channels.join(","),
+            self.tcp_width.to_string(),
+            self.max_actions.to_string(),
+            self.action_token.to_string(),
+            self.action_types.join(","),
+            self.params.to_string(),
+            training,
+        ];
+        KEYS.iter().map(|k| k.to_string()).zip(values).collect()
+    }
+
+    /// Reads the properties back.
+    ///
+    /// # Errors
+    /// A missing key or a value that does not parse, as a sentence naming the key.
+    pub fn from_props(props: &BTreeMap<String, String>) -> Result<PolicyMetadata, String> {
+        let get = |key: &str| props.get(key).ok_or_else(|| format!("the metadata has no {key}; not a riskrl policy"));
+        let number = |key: &str| -> Result<usize, String> {
+            let v = get(key)?;
+            v.trim().parse::<usize>().map_err(|_| format!("metadata {key} is {v:?}, not a whole number"))
+        };
+        let list = |key: &str| -> Result<Vec<String>, String> { Ok(get(key)?.split(',').map(String::from).collect()) };
+        let contract = number("riskrl.contract")? as u32;
+        if contract != CONTRACT_VERSION {
+            return Err(format!(
+                "the policy follows contract version {contract}; this riskrl reads version {CONTRACT_VERSION}"
+            ));
+        }
+        let training = serde_json::from_str(get("riskrl.training")?)
+            .map_err(|e| format!("metadata riskrl.training does not parse: {}", crate::files::clip(&e.to_string())))?;
+        Ok(PolicyMetadata {
+            riskrl_version: get("riskrl.version")?.clone(),
+            contract,
+            env: EnvConfig {
+                frames: number("riskrl.frames")?,
+                rows: number("riskrl.rows")?,
+                cols: number("riskrl.cols")?,
+                surface_points: number("riskrl.surface_points")?,
+            },
+            channels: list("riskrl.channels")?,
+            tcp_width: number("riskrl.tcp_width")?,
+            max_actions: number("riskrl.max_actions")?,
+            action_token: number("riskrl.action_token")?,
+            action_types: list("riskrl.action_types")?,
+            params: number("riskrl.params")?,
+            training,
+        })
+    }
+
+    /// Why a cell's observations at this policy's resolution do not fit the
+    /// network, or `None` when they do. `spec` is the cell's environment built with
+    /// `self.env`.
+    pub fn misfit(&self, spec: &EnvSpec) -> Option<String> {
+        let ours = PolicyMetadata::for_spec(spec, self.training.clone());
+        let mut differences = Vec::new();
+        if ours.channels != self.channels {
+            differences.push(format!("grid channels {} (this riskrl: {})", self.channels.join(","), ours.channels.join(",")));
+        }
+        if ours.action_types != self.action_types || ours.params != self.params {
+            differences.push(format!(
+                "action types {} with {} parameters (this riskrl: {} with {})",
+                self.action_types.join(","),
+                self.params,
+                ours.action_types.join(","),
+                ours.params
+            ));
+        }
+        if ours.action_token != self.action_token {
+            differences.push(format!("action tokens of {} (this riskrl: {})", self.action_token, ours.action_token));
+        }
+        if ours.max_actions != self.max_actions {
+            differences.push(format!(
+                "measures.max_actions {} (this cell: {})",
+                self.max_actions, ours.max_actions
+            ));
+        }
+        if ours.tcp_width != self.tcp_width {
+            differences.push(format!(
+                "TCP rows of {} values, i.e. measures.tcp_zone.max_zones {} (this cell: {})",
+                self.tcp_width,
+                zones_of(self.tcp_width),
+                zones_of(ours.tcp_width)
+            ));
+        }
+        (!differences.is_empty()).then(|| format!("the policy was trained for {}", differences.join(", ")))
+    }
+
+    /// The training cell with this name, if any.
+    pub fn trained_cell(&self, name: &str) -> Option<&TrainedCell> {
+        self.training.cells.iter().find(|c| c.name == name)
+    }
+}
+
+/// Zones shown in a TCP row of `width` values (see `EnvSpec::tcp_width`).
+fn zones_of(width: usize) -> usize {
+    width.saturating_sub(TCP_ROW_BASE) / TCP_ROW_PER_ZONE
+}
+
+/// The SHA-256 of a cell file's bytes, in hex: the policy file records it for each
+/// training cell, so that `propose` can tell a cell the policy has seen.
+///
+/// # Errors
+/// When the file cannot be read (a message naming it).
+pub fn cell_digest(path: &Path) -> Result<String, String> {
+    use sha2::Digest;
+    let bytes = crate::files::read_capped(path, "cell file", DIGEST_MAX_BYTES)?;
+    Ok(sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metadata() -> PolicyMetadata {
+        PolicyMetadata {
+            riskrl_version: "0.1.0".into(),
+            contract: CONTRACT_VERSION,
+            env: EnvConfig { frames: 16, rows: 32, cols: 32, surface_points: 200 },
+            channels: CHANNELS.iter().map(|c| c.to_string()).collect(),
+            tcp_width: 12,
+            max_actions: 16,
+            action_token: ACTION_TOKEN,
+            action_types: ACTION_TYPES.iter().map(|c| c.to_string()).collect(),
+            params: PARAMS,
+            training: TrainingSummary {
+                cells: vec![TrainedCell { name: "a, b".into(), sha256: "00ff".into() }],
+                steps: 4096,
+                seed: 3,
+                envs: 16,
+                wall_s: 12.5,
+            },
+        }
+    }
+
+    #[test]
+    fn metadata_round_trips_through_the_properties() {
+        let m = metadata();
+        let props: BTreeMap<String, String> = m.to_props().into_iter().collect();
+        assert_eq!(props.len(), KEYS.len());
+        assert_eq!(PolicyMetadata::from_props(&props).unwrap(), m);
+    }
+
+    #[test]
+    fn missing_or_broken_metadata_is_named() {
+        let mut props: BTreeMap<String, String> = metadata().to_props().into_iter().collect();
+        props.insert("riskrl.rows".into(), "thirty".into());
+        let e = PolicyMetadata::from_props(&props).unwrap_err();
+        assert!(e.contains("riskrl.rows") && e.contains("thirty"), "{e}");
+        props.remove("riskrl.frames");
+        let e = PolicyMetadata::from_props(&props).unwrap_err();
+        assert!(e.contains("riskrl.frames") && e.contains("not a riskrl policy"), "{e}");
+        let mut props: BTreeMap<String, String> = metadata().to_props().into_iter().collect();
+        props.insert("riskrl.contract".into(), "9".into());
+        assert!(PolicyMetadata::from_props(&props).unwrap_err().contains("contract version 9"));
+    }
+
+    #[test]
+    fn the_digest_is_the_sha256_of_the_bytes() {
+        let dir = std::env::temp_dir().join(format!("riskrl-digest-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("abc.yaml");
+        std::fs::write(&path, b"abc").unwrap();
+        // FIPS 180-2, appendix B.1: SHA-256("abc").
+        assert_eq!(
+            cell_digest(&path).unwrap(),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

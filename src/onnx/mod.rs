@@ -1,0 +1,8 @@
+//! Policy files in ONNX (DESIGN §8 of the design; docs/training.md, "The ONNX
+//! contract"): the protobuf messages, a graph builder and the contract between a
+//! trained policy and `riskrl propose`. The export of the trained network itself
+//! needs libtorch and lives in `learn::export`.
+
+pub mod contract;
+pub mod graph;
+pub mod proto;
