@@ -106,6 +106,16 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
     },
+    /// Write the policy of a training folder (`riskrl train --out DIR`) as an ONNX
+    /// file for `riskrl propose --model`. Needs a build with `--features train`.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Export {
+        /// The training folder, or the checkpoint.json in it.
+        checkpoint: PathBuf,
+        /// The ONNX file to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
     /// Evaluate the proposer over a folder of cells (`*.yaml` in it, `*/cell.yaml` one
     /// folder down): per cell and in summary, accepted or not, which check fails, the
     /// residual risk, the reward and what the measures cost. Exits 0 when every cell's
@@ -310,6 +320,7 @@ fn run(cli: Cli) -> Result<i32, Error> {
             limits(cell, moving_mass, payload, contact_area, stop_time, resolution, &edition, json)
         }
         Command::Train(args) => train_command(args),
+        Command::Export { checkpoint, out } => export_command(&checkpoint, &out),
         Command::Generate { seed, count, out } => {
             let written =
                 riskrl::generate::generate(&riskrl::generate::GenerateRequest { seed, count, out_dir: out.clone() })?;
@@ -426,6 +437,23 @@ fn train_command(a: TrainArgs) -> Result<i32, Error> {
         println!("deterministic {}: return {:.3}, success {}, {} measures", e.cell, e.ret, e.success, e.measures);
     }
     Ok(EXIT_OK)
+}
+
+/// `export`: checkpoint → ONNX.
+#[cfg(feature = "train")]
+fn export_command(checkpoint: &Path, out: &Path) -> Result<i32, Error> {
+    riskrl::learn::train::export_checkpoint(checkpoint, out)?;
+    println!("wrote {}", riskrl::text::shown_path(out));
+    Ok(EXIT_OK)
+}
+
+#[cfg(not(feature = "train"))]
+fn export_command(_: &Path, _: &Path) -> Result<i32, Error> {
+    Err(usage_error(
+        "export",
+        "this build has no libtorch to read checkpoints; build riskrl with `--features train` (see docs/training.md)"
+            .into(),
+    ))
 }
 
 #[cfg(not(feature = "train"))]

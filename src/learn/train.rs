@@ -18,14 +18,21 @@ use super::risk_env::{RiskVecEnv, action, observe_one};
 use super::{EnvShape, VecEnvironment};
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, CHANNELS, Env, EnvConfig, EnvSpec};
 use crate::error::{Error, InputError};
+use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
 use crate::measures::{Measure, validate_measure};
 use crate::propose::{AssessedCell, file_form, measures_file_text};
+use crate::svg::{CurvePoint, learning_curve};
 use crate::text::shown_path;
 
 /// Files in the output folder.
 const CHECKPOINT_JSON: &str = "checkpoint.json";
 const CHECKPOINT_WEIGHTS: &str = "policy.safetensors";
 const METRICS: &str = "metrics.jsonl";
+const POLICY_ONNX: &str = "policy.onnx";
+const BEST_POLICY_ONNX: &str = "best-policy.onnx";
+const LEARNING_CURVE: &str = "learning-curve.svg";
+/// Largest metrics file read back for the curve: a line per update is under 1 kB.
+const METRICS_MAX_BYTES: u64 = 256 << 20;
 /// Largest checkpoint JSON read back: it is a few hundred bytes.
 const CHECKPOINT_JSON_MAX_BYTES: u64 = 1 << 20;
 /// Policy resolution bounds: the 8 × 8 patch encoder needs 8 cells a side; beyond 128
@@ -69,11 +76,38 @@ pub struct Checkpoint {
     pub dims: ObsDims,
     /// Best deterministic return per cell so far (None: no accepted episode yet).
     pub best_return: Vec<Option<f64>>,
+    /// The training cells' names and file digests, for the policy file's metadata.
+    #[serde(default)]
+    pub cell_files: Vec<TrainedCell>,
+    #[serde(default)]
+    pub envs: usize,
+    /// Wall time of training so far, over every resumed run, s.
+    #[serde(default)]
+    pub wall_s: f64,
+    /// The deterministic evaluation of `best-policy.onnx`.
+    #[serde(default)]
+    pub best_policy: Option<BestPolicy>,
+}
+
+/// How well the best policy so far did in its deterministic evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestPolicy {
+    pub steps: u64,
+    /// Cells on which its deterministic episode was accepted at the cell's own resolution.
+    pub accepted_cells: usize,
+    pub mean_return: f64,
+}
+
+impl BestPolicy {
+    fn beats(&self, other: &BestPolicy) -> bool {
+        (self.accepted_cells, self.mean_return) > (other.accepted_cells, other.mean_return)
+    }
 }
 
 /// One cell: at the policy resolution for training, at its own for verification.
 struct TrainCell {
     assessed: AssessedCell,
+    file: TrainedCell,
     spec: Arc<EnvSpec>,
     best_return: Option<f64>,
     measures_path: PathBuf,
@@ -100,6 +134,9 @@ pub struct Trainer {
     dims: ObsDims,
     started: Instant,
     steps_at_start: u64,
+    /// Training wall time of the runs before a resume, s.
+    wall_before_s: f64,
+    best_policy: Option<BestPolicy>,
 }
 
 fn usage(option: &str, message: String) -> Error {
@@ -149,7 +186,9 @@ impl Trainer {
             let assessed = AssessedCell::load(path)?;
             let spec = Arc::new(EnvSpec::new(&assessed.cell, env_config)?);
             let file = format!("best-{}.measures.yaml", safe_file_stem(&assessed.cell.file.name));
-            cells.push(TrainCell { assessed, spec, best_return: None, measures_path: options.out.join(file) });
+            let sha256 = cell_digest(path).map_err(|m| Error::Input(InputError::new(path, "", m)))?;
+            let digest = TrainedCell { name: assessed.cell.file.name.clone(), sha256 };
+            cells.push(TrainCell { assessed, file: digest, spec, best_return: None, measures_path: options.out.join(file) });
         }
         let specs: Vec<Arc<EnvSpec>> = cells.iter().map(|c| c.spec.clone()).collect();
         let env = RiskVecEnv::new(&specs, options.envs).map_err(|m| usage("CELL", m))?;
@@ -189,7 +228,19 @@ impl Trainer {
                 cell.best_return = *best;
             }
         }
-        Ok(Trainer { steps_at_start: ppo.global_step, options, ppo, env, cells, dims, started: Instant::now() })
+        let wall_before_s = checkpoint.as_ref().map_or(0.0, |c| c.wall_s);
+        let best_policy = checkpoint.as_ref().and_then(|c| c.best_policy.clone());
+        Ok(Trainer {
+            steps_at_start: ppo.global_step,
+            options,
+            ppo,
+            env,
+            cells,
+            dims,
+            started: Instant::now(),
+            wall_before_s,
+            best_policy,
+        })
     }
 
     /// Trains until `--steps`, evaluating and saving every `eval_every` iterations and
@@ -201,13 +252,15 @@ impl Trainer {
             let stats = self.ppo.iterate(&mut self.env);
             let done = self.ppo.global_step >= self.options.steps;
             let evaluations = if done || self.ppo.iteration.is_multiple_of(self.options.eval_every.max(1)) {
-                let e = self.evaluate()?;
-                self.save()?;
-                Some(e)
+                Some(self.evaluate()?)
             } else {
                 None
             };
             self.log(&stats, evaluations.as_deref())?;
+            if evaluations.is_some() {
+                // After the log line, so that the learning curve has this update.
+                self.save()?;
+            }
             bar.set_position(self.ppo.global_step);
             bar.set_message(self.summary_line());
             if let Some(e) = evaluations {
@@ -275,19 +328,22 @@ impl Trainer {
         writeln!(file, "{line}").map_err(|e| runtime("write", &path, e))
     }
 
-    /// One deterministic episode per cell; a success better than the best so far is
-    /// verified at the cell's own resolution and written as its measures file.
+    /// One deterministic episode per cell. A success is verified at the cell's own
+    /// resolution; an accepted one better than the cell's best so far is written as its
+    /// measures file. A policy whose deterministic episodes are accepted on more cells
+    /// (then: with a higher mean return) than any before is written as
+    /// `best-policy.onnx`: later updates can lose what an earlier one had found.
     pub fn evaluate(&mut self) -> Result<Vec<Evaluation>, Error> {
         let mut out = Vec::new();
         for cell in &mut self.cells {
             let (measures, ret, success) = deterministic_episode(&self.ppo.net, &cell.spec, self.ppo.device());
             let mut accepted = None;
-            if success && cell.best_return.is_none_or(|b| ret > b) {
+            if success {
                 let file = file_form(&measures, &cell.assessed.cell);
                 let ok = file.iter().all(|m| validate_measure(m, &cell.assessed.cell).is_ok())
                     && cell.assessed.verify(&file).1.summary.accepted;
                 accepted = Some(ok);
-                if ok {
+                if ok && cell.best_return.is_none_or(|b| ret > b) {
                     cell.best_return = Some(ret);
                     let text = measures_file_text(&file, &cell.assessed.cell, true, "PPO policy");
                     std::fs::write(&cell.measures_path, text).map_err(|e| runtime("write", &cell.measures_path, e))?;
@@ -301,14 +357,45 @@ impl Trainer {
                 measures: measures.len(),
             });
         }
+        let score = BestPolicy {
+            steps: self.ppo.global_step,
+            accepted_cells: out.iter().filter(|e| e.accepted == Some(true)).count(),
+            mean_return: out.iter().map(|e| e.ret).sum::<f64>() / out.len() as f64,
+        };
+        if score.accepted_cells > 0 && self.best_policy.as_ref().is_none_or(|b| score.beats(b)) {
+            self.best_policy = Some(score);
+            let c = self.checkpoint();
+            write_onnx(&self.ppo.vs, &c, &self.options.out.join(BEST_POLICY_ONNX))?;
+        }
         Ok(out)
     }
 
-    /// Writes the network (safetensors) and the checkpoint JSON beside it.
+    /// Writes the network (safetensors), the checkpoint JSON beside it and the policy
+    /// as ONNX (`policy.onnx`, what `riskrl propose --model` reads).
     pub fn save(&self) -> Result<(), Error> {
         let weights = self.options.out.join(CHECKPOINT_WEIGHTS);
         self.ppo.vs.save(&weights).map_err(|e| runtime("write", &weights, e))?;
-        let c = Checkpoint {
+        let c = self.checkpoint();
+        let path = self.options.out.join(CHECKPOINT_JSON);
+        let text = serde_json::to_string_pretty(&c).map_err(|e| runtime("write", &path, e))?;
+        std::fs::write(&path, text + "\n").map_err(|e| runtime("write", &path, e))?;
+        write_onnx(&self.ppo.vs, &c, &self.options.out.join(POLICY_ONNX))?;
+        self.write_learning_curve()
+    }
+
+    /// `learning-curve.svg` from every line of metrics.jsonl (resumed runs included).
+    fn write_learning_curve(&self) -> Result<(), Error> {
+        let metrics = self.options.out.join(METRICS);
+        let text = crate::files::read_capped_text(&metrics, "metrics file", METRICS_MAX_BYTES)
+            .map_err(|m| runtime("read", &metrics, m))?;
+        let points: Vec<CurvePoint> = text.lines().filter_map(curve_point).collect();
+        let names: Vec<&str> = self.cells.iter().map(|c| c.assessed.cell.file.name.as_str()).collect();
+        let path = self.options.out.join(LEARNING_CURVE);
+        std::fs::write(&path, learning_curve(&names.join(", "), &points)).map_err(|e| runtime("write", &path, e))
+    }
+
+    fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
             riskrl: env!("CARGO_PKG_VERSION").into(),
             cells: self.cells.iter().map(|c| c.assessed.cell.file.name.clone()).collect(),
             seed: self.options.seed,
@@ -320,10 +407,11 @@ impl Trainer {
             ppo: self.ppo.config.clone(),
             dims: self.dims,
             best_return: self.cells.iter().map(|c| c.best_return).collect(),
-        };
-        let path = self.options.out.join(CHECKPOINT_JSON);
-        let text = serde_json::to_string_pretty(&c).map_err(|e| runtime("write", &path, e))?;
-        std::fs::write(&path, text + "\n").map_err(|e| runtime("write", &path, e))
+            cell_files: self.cells.iter().map(|c| c.file.clone()).collect(),
+            envs: self.options.envs,
+            wall_s: self.wall_before_s + self.started.elapsed().as_secs_f64(),
+            best_policy: self.best_policy.clone(),
+        }
     }
 
     pub fn policy_config(&self) -> &PolicyConfig {
@@ -373,6 +461,33 @@ fn obs_dims(spec: &EnvSpec, shape: &EnvShape) -> ObsDims {
     }
 }
 
+/// The policy of a checkpoint as an ONNX file.
+fn write_onnx(vs: &nn::VarStore, c: &Checkpoint, path: &Path) -> Result<(), Error> {
+    let training = TrainingSummary {
+        cells: c.cell_files.clone(),
+        steps: c.global_step,
+        seed: c.seed,
+        envs: c.envs,
+        wall_s: c.wall_s,
+    };
+    let meta = super::export::metadata(&c.dims, c.env, training);
+    let model = super::export::policy_model(vs, &c.dims, &c.policy, &meta);
+    std::fs::write(path, crate::onnx::graph::encode(&model)).map_err(|e| runtime("write", path, e))
+}
+
+/// `riskrl export`: the policy of a training folder (or of its checkpoint.json) as
+/// an ONNX file.
+pub fn export_checkpoint(checkpoint: &Path, out: &Path) -> Result<(), Error> {
+    let dir = if checkpoint.is_dir() { checkpoint } else { checkpoint.parent().unwrap_or(Path::new(".")) };
+    let c = read_checkpoint(dir)?;
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    // Creating the network declares its variables in `vs`, which `load` then fills.
+    RiskPolicy::new(&vs.root(), c.dims, c.policy);
+    let weights = dir.join(CHECKPOINT_WEIGHTS);
+    vs.load(&weights).map_err(|e| runtime("read the checkpoint", &weights, e))?;
+    write_onnx(&vs, &c, out)
+}
+
 fn read_checkpoint(out: &Path) -> Result<Checkpoint, Error> {
     let path = out.join(CHECKPOINT_JSON);
     let text = crate::files::read_capped_text(&path, "checkpoint", CHECKPOINT_JSON_MAX_BYTES)
@@ -383,6 +498,18 @@ fn read_checkpoint(out: &Path) -> Result<Checkpoint, Error> {
             "",
             format!("not a riskrl checkpoint: {}", crate::files::clip(&e.to_string())),
         ))
+    })
+}
+
+/// A learning-curve point from a metrics line (None for a line without returns yet).
+fn curve_point(line: &str) -> Option<CurvePoint> {
+    let v: serde_json::Value = serde_json::from_str(line).ok()?;
+    let f = |key: &str| v.get(key).and_then(serde_json::Value::as_f64);
+    Some(CurvePoint {
+        steps: f("steps")?,
+        return_mean: f("return_mean")?,
+        return_max: f("return_max")?,
+        success_rate: f("success_rate")?,
     })
 }
 

@@ -87,20 +87,33 @@ impl GraphBuilder {
         name.into()
     }
 
-    /// A one-dimensional i64 constant.
-    pub fn ints(&mut self, name: &str, values: &[i64]) -> String {
-        self.init_i64(name, &[values.len()], values)
+    /// A one-dimensional i64 constant (shapes, axes); `hint` starts its fresh name.
+    pub fn ints(&mut self, hint: &str, values: &[i64]) -> String {
+        let name = self.fresh(hint);
+        self.init_i64(&name, &[values.len()], values)
+    }
+
+    /// A scalar i64 constant (an index).
+    pub fn index(&mut self, hint: &str, value: i64) -> String {
+        let name = self.fresh(hint);
+        self.init_i64(&name, &[], &[value])
     }
 
     /// A scalar f32 constant.
-    pub fn scalar(&mut self, name: &str, value: f32) -> String {
-        self.init_f32(name, &[], &[value])
+    pub fn scalar(&mut self, hint: &str, value: f32) -> String {
+        let name = self.fresh(hint);
+        self.init_f32(&name, &[], &[value])
+    }
+
+    /// A name no other value of the graph has.
+    fn fresh(&mut self, hint: &str) -> String {
+        self.counter += 1;
+        format!("{hint}_{}", self.counter)
     }
 
     /// A node with one output; returns the output's name.
     pub fn op(&mut self, op_type: &str, inputs: &[&str], attrs: &[(&str, Attr)]) -> String {
-        self.counter += 1;
-        let name = format!("{}_{}", op_type.to_lowercase(), self.counter);
+        let name = self.fresh(&op_type.to_lowercase());
         let output = format!("{name}_out");
         self.graph.node.push(NodeProto {
             input: inputs.iter().map(|s| s.to_string()).collect(),
