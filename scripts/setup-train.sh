@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Puts torch 2.13.0 (the version tch 0.26 / torch-sys 0.26 is built against) into a
+# Puts torch 2.13.0 (the version tch 0.26 / torch-sys 0.26 is built against) and the
+# onnx package (for the export tests' onnx.checker) into a
 # virtual environment kept outside the clone, in the user's cache directory, so that a
 # fresh clone and CI reuse it. Idempotent: a venv that already imports torch 2.13.0 is
 # kept as it is. Prints the environment variables that `cargo ... --features train`
@@ -31,6 +32,13 @@ else
     say "installing torch==$TORCH_VERSION into $VENV (about 4.7 GB)"
     "$VENV/bin/python" -m pip install --quiet --no-input "torch==$TORCH_VERSION" >&2
     have_torch || { echo "setup-train: torch $TORCH_VERSION does not import from $VENV" >&2; exit 1; }
+fi
+
+# The export tests check policy files with onnx.checker (full_check).
+ONNX_VERSION=1.23.2
+if [[ "$("$VENV/bin/python" -c 'import onnx; print(onnx.__version__)' 2>/dev/null)" != "$ONNX_VERSION" ]]; then
+    say "installing onnx==$ONNX_VERSION into $VENV"
+    "$VENV/bin/python" -m pip install --quiet --no-input "onnx==$ONNX_VERSION" >&2
 fi
 
 # torch-sys reads the libtorch location from this Python when LIBTORCH_USE_PYTORCH=1.

@@ -62,6 +62,23 @@ fn training_smoke_checkpoint_round_trip_and_resume() {
     assert_eq!(resumed.ppo.global_step, 256);
     let steps: Vec<u64> = metrics(&out).iter().map(|l| l["steps"].as_u64().unwrap()).collect();
     assert_eq!(steps, [64, 128, 192, 256]);
+    for l in &metrics(&out) {
+        for key in ["env_s", "forward_s", "update_s"] {
+            assert!(l[key].as_f64().is_some_and(|t| t.is_finite() && t >= 0.0), "{key} in {l}");
+        }
+    }
+    // The learning curve covers all four updates, the resumed ones included.
+    let svg = std::fs::read_to_string(out.join("learning-curve.svg")).unwrap();
+    let mean = svg.split("id=\"return-mean\" d=\"").nth(1).unwrap().split('"').next().unwrap();
+    assert_eq!(mean.matches(['M', 'L']).count(), 4, "{mean}");
+    // `riskrl export` writes the same policy file as the one train wrote with the checkpoint.
+    let exported = out.join("exported.onnx");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_riskrl"))
+        .args(["export", out.to_str().unwrap(), "--out", exported.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+    assert_eq!(std::fs::read(&exported).unwrap(), std::fs::read(out.join("policy.onnx")).unwrap());
     let _ = std::fs::remove_dir_all(&out);
 }
 
