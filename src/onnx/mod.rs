@@ -6,3 +6,4 @@
 pub mod contract;
 pub mod graph;
 pub mod proto;
+pub mod runtime;
