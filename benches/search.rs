@@ -7,7 +7,7 @@
 
 use std::time::Duration;
 
-use riskrl::propose::{ProposeOptions, propose};
+use riskrl::propose::{ProposeOptions, Proposer, propose};
 use riskrl::search::cem::CemConfig;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -30,8 +30,8 @@ fn main() {
         let (mut rates, mut firsts, mut accepted) = (Vec::new(), Vec::new(), 0);
         for seed in 0..seeds {
             let cem = CemConfig { budget: Duration::from_secs_f64(budget), seed, ..Default::default() };
-            let p = propose(&cell, &ProposeOptions { cem, progress: false }).unwrap_or_else(|e| panic!("{e}"));
-            let s = &p.search.stats;
+            let p = propose(&cell, &ProposeOptions { proposer: Proposer::Search(cem), progress: false }).unwrap_or_else(|e| panic!("{e}"));
+            let s = &p.proposer.search().expect("a search proposal").stats;
             println!(
                 "{name} seed={seed} accepted={} assessments_per_s={:.0} first_accepted_s={}",
                 p.accepted(),

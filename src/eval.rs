@@ -9,7 +9,7 @@ use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use serde::Serialize;
 
 use crate::error::{Error, InputError};
-use crate::propose::{Proposal, ProposeOptions, propose};
+use crate::propose::{Proposal, ProposeOptions, Proposer, propose};
 use crate::text::{count, fixed, shown_path, signed};
 
 /// More cells than this in one folder is a mistake (each costs up to the budget).
@@ -37,8 +37,9 @@ pub struct CellResult {
     pub measures: usize,
     /// Whole proposal: loading, search and verification, s.
     pub wall_s: f64,
-    /// Seconds of search until the first accepted proposal.
+    /// Seconds from the start until the first accepted proposal (search: of search).
     pub first_accepted_s: Option<f64>,
+    /// Complete action sequences tried: the search's assessments, the policy's rollouts.
     pub assessments: u64,
 }
 
@@ -52,14 +53,14 @@ impl CellResult {
             failing_checks: p.report.checks.iter().filter(|c| !c.passed).map(|c| c.id).collect(),
             max_risk: after.max_risk,
             unacceptable: after.unacceptable,
-            reward: p.search.reward,
+            reward: p.proposer.reward(),
             haa_loss: if before.haa_fraction > 0.0 { 1.0 - after.haa_fraction / before.haa_fraction } else { 0.0 },
             cycle_time_increase: after.cycle_time_increase,
             tcp_volume_time: after.tcp_volume_time,
             measures: p.measures.len(),
             wall_s: p.wall_s,
-            first_accepted_s: p.search.stats.first_accepted_s,
-            assessments: p.search.stats.assessments,
+            first_accepted_s: p.proposer.first_accepted_s(),
+            assessments: p.proposer.sequences(),
         }
     }
 }
@@ -71,7 +72,12 @@ pub struct EvalSummary {
     pub cells: usize,
     pub accepted: usize,
     pub acceptance_rate: f64,
-    pub budget_s: f64,
+    /// Search budget per cell, s (search proposer only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget_s: Option<f64>,
+    /// The policy file (policy proposer only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     pub seed: u64,
     pub median_wall_s: Option<f64>,
     pub median_first_accepted_s: Option<f64>,
@@ -154,8 +160,18 @@ pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Erro
         cells: cells.len(),
         accepted: accepted.len(),
         acceptance_rate: accepted.len() as f64 / cells.len() as f64,
-        budget_s: options.cem.budget.as_secs_f64(),
-        seed: options.cem.seed,
+        budget_s: match &options.proposer {
+            Proposer::Search(cem) => Some(cem.budget.as_secs_f64()),
+            Proposer::Policy(_) => None,
+        },
+        model: match &options.proposer {
+            Proposer::Search(_) => None,
+            Proposer::Policy(p) => Some(shown_path(&p.model)),
+        },
+        seed: match &options.proposer {
+            Proposer::Search(cem) => cem.seed,
+            Proposer::Policy(p) => p.seed,
+        },
         median_wall_s: median(cells.iter().map(|c| c.wall_s).collect()),
         median_first_accepted_s: median(cells.iter().filter_map(|c| c.first_accepted_s).collect()),
         median_cycle_time_increase: of_accepted(|c| c.cycle_time_increase),
@@ -209,11 +225,11 @@ fn rows(r: &EvalReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
 fn summary_lines(s: &EvalSummary) -> Vec<String> {
     let mut lines = vec![
         format!(
-            "{} of {} accepted ({} %) with a search budget of {} s per cell, seed {}.",
+            "{} of {} accepted ({} %) {}, seed {}.",
             s.accepted,
             count(s.cells, "cell", "cells"),
             fixed(s.acceptance_rate * 100.0, 1),
-            crate::text::number(s.budget_s),
+            proposer_words(s),
             s.seed
         ),
         format!(
@@ -231,6 +247,15 @@ fn summary_lines(s: &EvalSummary) -> Vec<String> {
         lines.push(format!("Failing checks: {}.", failing.join(", ")));
     }
     lines
+}
+
+/// How the proposals were made, for the summary line.
+fn proposer_words(s: &EvalSummary) -> String {
+    match (&s.model, s.budget_s) {
+        (Some(model), _) => format!("by the policy {model}"),
+        (None, Some(budget)) => format!("with a search budget of {} s per cell", crate::text::number(budget)),
+        (None, None) => String::new(),
+    }
 }
 
 /// The table view of `eval`.
@@ -252,7 +277,8 @@ pub fn render_table(r: &EvalReport) -> String {
 /// The Markdown view of `eval`.
 pub fn render_markdown(r: &EvalReport) -> String {
     let (header, rows) = rows(r);
-    let mut md = String::from("# Evaluation: proposals by search\n\n");
+    let by = if r.summary.model.is_some() { "a trained policy" } else { "search" };
+    let mut md = format!("# Evaluation: proposals by {by}\n\n");
     for line in summary_lines(&r.summary) {
         md.push_str(&format!("{line}\n\n"));
     }

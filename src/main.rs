@@ -85,9 +85,10 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
     },
-    /// Propose prevention measures: search for fences, light curtains and TCP speed
-    /// zones that make every risk acceptable, verify them at the cell's own resolution
-    /// as `verify` would, and report the cell before and after. Exits 0 when the
+    /// Propose prevention measures: a trained policy (or, with --search, a search)
+    /// proposes fences, light curtains and TCP speed zones that make every risk
+    /// acceptable; they are verified at the cell's own resolution as `verify` would, and
+    /// the cell is reported before and after. Exits 0 when the
     /// proposal is accepted, 1 when none is (the best found is reported with what still
     /// fails; 2 for invalid input, 3 for a runtime failure).
     #[command(after_help = EXIT_CODES_HELP)]
@@ -222,16 +223,23 @@ enum TrainDevice {
 /// Which proposer, and its settings.
 #[derive(clap::Args)]
 struct ProposerArgs {
+    /// A trained policy (ONNX). Default: models/policy.onnx, looked for beside the riskrl
+    /// executable and in the folders above it, then in the current folder, then in the
+    /// checkout riskrl was built from.
+    #[arg(long, value_name = "FILE")]
+    model: Option<PathBuf>,
+    /// Sampled rollouts of the policy beside its deterministic one [default: 16].
+    #[arg(long, value_name = "K")]
+    samples: Option<usize>,
     /// Propose by search instead of a trained model: `cem`, the cross-entropy method.
     #[arg(long, value_enum, value_name = "METHOD")]
     search: Option<SearchMethod>,
-    /// A trained policy (ONNX); not supported by this build yet.
-    #[arg(long, value_name = "FILE")]
-    model: Option<PathBuf>,
-    /// Seconds the search may run per cell (loading and the final verification come on top).
-    #[arg(long, value_name = "SECONDS", default_value_t = 20.0)]
-    budget: f64,
-    /// Seed of the search: the same seed gives the same proposal for the same iterations.
+    /// Seconds the search may run per cell (loading and the final verification come on
+    /// top) [default: 20].
+    #[arg(long, value_name = "SECONDS")]
+    budget: Option<f64>,
+    /// Seed of the search or of the policy's sampled rollouts: the same seed gives the
+    /// same proposal (for the search: for the same iterations).
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
 }
@@ -243,37 +251,81 @@ enum SearchMethod {
 
 /// The longest search budget accepted, s: a day; more is a typo of units.
 const MAX_BUDGET_S: f64 = 86_400.0;
+/// The search budget when none is given, s.
+const DEFAULT_BUDGET_S: f64 = 20.0;
+/// Sampled rollouts of the policy when none are asked for.
+const DEFAULT_SAMPLES: usize = 16;
+/// Where the shipped policy lies in a checkout.
+const DEFAULT_MODEL: &str = "models/policy.onnx";
 
 impl ProposerArgs {
     fn options(&self) -> Result<riskrl::propose::ProposeOptions, Error> {
-        if self.model.is_some() {
+        use riskrl::propose::{PolicyConfig, ProposeOptions, Proposer};
+        // Checked here rather than by clap: its refusals run over several lines.
+        if self.search.is_some() && self.model.is_some() {
+            return Err(usage_error("--model", "give either --model or --search, not both".into()));
+        }
+        if self.search.is_some() && self.samples.is_some() {
+            return Err(usage_error("--samples", "sets the policy's rollouts; the search (--search) has --budget".into()));
+        }
+        if self.search.is_none() && self.budget.is_some() {
             return Err(usage_error(
-                "--model",
-                "trained ONNX policies are not supported by this build yet; use `--search cem`".into(),
+                "--budget",
+                "limits the search (--search cem); the policy needs no budget".into(),
             ));
         }
         if self.search.is_none() {
-            return Err(usage_error(
-                "--search",
-                "no trained model ships with this build yet; propose by search with `--search cem`".into(),
-            ));
+            let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
+            if samples > riskrl::onnx::rollouts::MAX_SAMPLES {
+                return Err(usage_error(
+                    "--samples",
+                    format!("at most {} sampled rollouts; got {samples}", riskrl::onnx::rollouts::MAX_SAMPLES),
+                ));
+            }
+            let model = match &self.model {
+                Some(m) => m.clone(),
+                None => default_model()?,
+            };
+            let config = PolicyConfig { model, samples, seed: self.seed };
+            return Ok(ProposeOptions { proposer: Proposer::Policy(config), progress: false });
         }
-        if !(self.budget > 0.0 && self.budget <= MAX_BUDGET_S) {
+        let budget = self.budget.unwrap_or(DEFAULT_BUDGET_S);
+        if !(budget > 0.0 && budget <= MAX_BUDGET_S) {
             return Err(usage_error(
                 "--budget",
                 format!(
                     "the budget is seconds, more than 0 and at most {MAX_BUDGET_S}; got {}",
-                    riskrl::text::number(self.budget)
+                    riskrl::text::number(budget)
                 ),
             ));
         }
         let cem = riskrl::search::cem::CemConfig {
-            budget: std::time::Duration::from_secs_f64(self.budget),
+            budget: std::time::Duration::from_secs_f64(budget),
             seed: self.seed,
             ..Default::default()
         };
-        Ok(riskrl::propose::ProposeOptions { cem, progress: true })
+        Ok(ProposeOptions { proposer: Proposer::Search(cem), progress: true })
     }
+}
+
+/// The shipped policy: `models/policy.onnx` beside the executable or in a folder above
+/// it (`cargo run` puts riskrl in `target/release` of the checkout), then in the
+/// current folder, then in the checkout riskrl was built from.
+fn default_model() -> Result<PathBuf, Error> {
+    let exe = std::env::current_exe().ok();
+    let beside_exe = exe.iter().flat_map(|e| e.ancestors().skip(1)).map(|d| d.join(DEFAULT_MODEL));
+    let here = std::iter::once(PathBuf::from(DEFAULT_MODEL));
+    let built_from = std::iter::once(Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_MODEL));
+    beside_exe.chain(here).chain(built_from).find(|p| p.is_file()).ok_or_else(|| {
+        usage_error(
+            "--model",
+            format!(
+                "no policy file given and none found at {DEFAULT_MODEL} beside riskrl, in the current folder or in \
+                 the checkout riskrl was built from; give one with --model FILE, train one with `riskrl train`, or \
+                 propose by search with `--search cem`"
+            ),
+        )
+    })
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -380,12 +432,15 @@ fn propose_command(
     }
     let p = riskrl::propose::propose(cell, &options)?;
     let a = &p.assessed;
-    let search = p.search_lines().join("\n");
+    let lines = p.proposer_lines().join("\n");
     let text = match format {
-        Format::Table => format!("{}{search}\n", render_table(&p.report)),
+        Format::Table => format!("{}{lines}\n", render_table(&p.report)),
         Format::Json => to_json(&p.json())? + "\n",
-        Format::Md => format!("{}\n## Search\n\n{search}\n", render_markdown(&p.report, &a.cell, &a.model)),
+        Format::Md => format!("{}\n## Proposer\n\n{lines}\n", render_markdown(&p.report, &a.cell, &a.model)),
     };
+    if let riskrl::propose::ProposerInfo::Policy { warning: Some(w), .. } = &p.proposer {
+        eprintln!("riskrl: warning: {w}");
+    }
     if let Some(path) = svg {
         let picture =
             riskrl::svg::before_after(&a.cell, &a.scene, &a.model, &a.before, &p.applied.assessment, &p.measures);
@@ -395,7 +450,7 @@ fn propose_command(
         write_output(
             path,
             "--out",
-            &riskrl::propose::measures_file_text(&p.measures, &a.cell, p.accepted(), "search"),
+            &riskrl::propose::measures_file_text(&p.measures, &a.cell, p.accepted(), &p.proposer_name()),
         )?;
     }
     print!("{text}");
@@ -451,7 +506,9 @@ fn eval_command(dir: &Path, proposer: &ProposerArgs, format: Format, svg: Option
     if let Some(path) = svg {
         let times: Vec<Option<f64>> = report.cells.iter().map(|c| c.first_accepted_s).collect();
         let title = shown_path(dir);
-        write_output(path, "--svg", &riskrl::svg::acceptance_vs_budget(&title, &times, report.summary.budget_s))?;
+        // The policy has no budget: the axis runs to the slowest cell.
+        let axis_s = report.summary.budget_s.unwrap_or_else(|| report.cells.iter().map(|c| c.wall_s).fold(0.0, f64::max));
+        write_output(path, "--svg", &riskrl::svg::acceptance_vs_budget(&title, &times, axis_s))?;
     }
     print!("{text}");
     Ok(if report.summary.accepted == report.summary.cells { EXIT_OK } else { EXIT_UNACCEPTABLE })

@@ -1,13 +1,13 @@
-//! The proposal flow, shared by the search proposer now and the trained policy later:
-//! candidates found at the policy resolution are turned into the measures file's form
-//! (world coordinates rounded to 1 mm, windows to 1 ms), verified at the cell's own
-//! resolution through the same `apply_measures` as `verify`, and reported before and
-//! after like `verify` reports them.
+//! The proposal flow, shared by the search proposer and the trained policy: each
+//! proposer ranks the candidates it found at the policy resolution; these are turned
+//! into the measures file's form (world coordinates rounded to 1 mm, windows to 1 ms),
+//! verified at the cell's own resolution through the same `apply_measures` as
+//! `verify`, and reported before and after like `verify` reports them.
 //!
 //! The measures verified are exactly the measures written with `--out`, so the file
 //! passes `riskrl verify` whenever the proposal is reported accepted.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -16,18 +16,40 @@ use serde::Serialize;
 
 use crate::cell::Cell;
 use crate::env::{EnvConfig, EnvSpec};
-use crate::error::Error;
+use crate::error::{Error, InputError};
 use crate::measures::{Applied, DetectionBarrier, Measure, MeasureEntry, PhysicalBarrier, TcpZone};
 use crate::measures::{ZONE_MAX_HEIGHT_M, apply_measures, validate_measure};
 use crate::report::{HazardEntry, Report, Summary};
 use crate::risk::{Assessment, Check, Conditions, RiskModel, assess};
 use crate::scene::Scene;
-use crate::search::cem::{self, CemConfig, SearchStats};
+use crate::onnx::contract::cell_digest;
+use crate::onnx::rollouts::{RolloutStats, rollouts};
+use crate::onnx::runtime::Policy;
+use crate::search::cem::{self, Candidate, CemConfig, SearchStats};
+
+/// Which proposer, and its settings.
+#[derive(Debug, Clone)]
+pub enum Proposer {
+    /// The cross-entropy method over action sequences, without a model.
+    Search(CemConfig),
+    /// A trained policy file (ONNX).
+    Policy(PolicyConfig),
+}
+
+/// Settings of the policy proposer.
+#[derive(Debug, Clone)]
+pub struct PolicyConfig {
+    pub model: PathBuf,
+    /// Sampled rollouts beside the deterministic one.
+    pub samples: usize,
+    /// Seed of the sampled rollouts.
+    pub seed: u64,
+}
 
 /// How to propose.
 #[derive(Debug, Clone)]
 pub struct ProposeOptions {
-    pub cem: CemConfig,
+    pub proposer: Proposer,
     /// Show a progress bar on stderr (only when stderr is a terminal).
     pub progress: bool,
 }
@@ -95,6 +117,88 @@ impl From<EnvConfig> for PolicyResolution {
     }
 }
 
+/// The policy file that proposed, for the report (JSON `model`).
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelInfo {
+    pub path: String,
+    /// SHA-256 of the policy file's bytes.
+    pub sha256: String,
+    /// The riskrl that wrote it.
+    pub riskrl_version: String,
+    /// Names of the cells it was trained on.
+    pub trained_on: Vec<String>,
+    pub training_steps: u64,
+    pub training_seed: u64,
+    /// The resolution the rollouts ran at (the proposal is verified at the cell's own).
+    pub policy_resolution: PolicyResolution,
+    /// This cell (its name and its file's digest) is one the policy was trained on.
+    pub trained_on_this_cell: bool,
+}
+
+/// What the rollouts did (JSON `rollouts`).
+#[derive(Debug, Clone, Serialize)]
+pub struct RolloutInfo {
+    /// Sampled rollouts beside the deterministic one.
+    pub samples: usize,
+    pub seed: u64,
+    #[serde(flatten)]
+    pub stats: RolloutStats,
+    /// Episode return of the proposed candidate at the policy resolution.
+    pub reward: f64,
+    /// The proposed candidate succeeded at the policy resolution.
+    pub policy_success: bool,
+    /// Candidates verified at the cell's own resolution, the proposed one included.
+    pub verified: usize,
+    /// Seconds from the start until the proposal was accepted, if it was.
+    pub first_accepted_s: Option<f64>,
+}
+
+/// What the proposer did.
+#[derive(Debug, Clone)]
+pub enum ProposerInfo {
+    Search(SearchInfo),
+    Policy {
+        model: ModelInfo,
+        rollouts: RolloutInfo,
+        /// Said when the cell is not one the policy was trained on.
+        warning: Option<String>,
+    },
+}
+
+impl ProposerInfo {
+    /// Episode return of the proposed candidate at the policy resolution.
+    pub fn reward(&self) -> f64 {
+        match self {
+            ProposerInfo::Search(s) => s.reward,
+            ProposerInfo::Policy { rollouts, .. } => rollouts.reward,
+        }
+    }
+
+    /// Seconds from the start until the first accepted proposal.
+    pub fn first_accepted_s(&self) -> Option<f64> {
+        match self {
+            ProposerInfo::Search(s) => s.stats.first_accepted_s,
+            ProposerInfo::Policy { rollouts, .. } => rollouts.first_accepted_s,
+        }
+    }
+
+    /// Complete action sequences tried: assessments of the search, rollouts of the policy.
+    pub fn sequences(&self) -> u64 {
+        match self {
+            ProposerInfo::Search(s) => s.stats.assessments,
+            ProposerInfo::Policy { rollouts, .. } => rollouts.stats.rollouts as u64,
+        }
+    }
+
+    /// The search's figures, for the search proposer.
+    pub fn search(&self) -> Option<&SearchInfo> {
+        match self {
+            ProposerInfo::Search(s) => Some(s),
+            ProposerInfo::Policy { .. } => None,
+        }
+    }
+}
+
 /// A proposal verified at the cell's own resolution.
 pub struct Proposal {
     pub assessed: AssessedCell,
@@ -102,12 +206,13 @@ pub struct Proposal {
     pub measures: Vec<Measure>,
     pub applied: Applied,
     pub report: Report,
-    pub search: SearchInfo,
+    pub proposer: ProposerInfo,
     /// Whole wall time: loading, search and verification, s.
     pub wall_s: f64,
 }
 
-/// The JSON document of `propose`.
+/// The JSON document of `propose`: `search` for the search proposer; `model`,
+/// `rollouts` and `inference_ms` for the policy.
 #[derive(Serialize)]
 pub struct ProposalJson<'a> {
     pub cell: &'a str,
@@ -118,7 +223,15 @@ pub struct ProposalJson<'a> {
     pub hazards: &'a [HazardEntry],
     pub measures: &'a [MeasureEntry],
     pub checks: &'a [Check],
-    pub search: &'a SearchInfo,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<&'a SearchInfo>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<&'a ModelInfo>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rollouts: Option<&'a RolloutInfo>,
+    /// Time spent in the policy, ms.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inference_ms: Option<f64>,
     pub wall_s: f64,
 }
 
@@ -133,6 +246,10 @@ impl Proposal {
     }
 
     pub fn json(&self) -> ProposalJson<'_> {
+        let (model, rollouts) = match &self.proposer {
+            ProposerInfo::Search(_) => (None, None),
+            ProposerInfo::Policy { model, rollouts, .. } => (Some(model), Some(rollouts)),
+        };
         ProposalJson {
             cell: &self.report.cell,
             accepted: self.accepted(),
@@ -141,51 +258,95 @@ impl Proposal {
             hazards: &self.report.hazards,
             measures: &self.report.measures,
             checks: &self.report.checks,
-            search: &self.search,
+            search: self.proposer.search(),
+            model,
+            rollouts,
+            inference_ms: rollouts.map(|r| r.stats.inference_ms),
             wall_s: self.wall_s,
         }
     }
 
-    /// What the search did and what came of it, in a few lines for the table and
-    /// Markdown views.
-    pub fn search_lines(&self) -> Vec<String> {
-        let s = &self.search;
-        let g = &self.assessed.scene.grid;
-        let r = &s.policy_resolution;
-        let mut lines = vec![format!(
-            "Search: cross-entropy method, seed {}, {} complete action sequences in {:.1} s ({:.0}/s), {}, {}, stopped: {}.",
-            s.seed,
-            s.stats.assessments,
-            s.stats.wall_s,
-            s.stats.assessments_per_s,
-            crate::text::count(s.stats.iterations, "iteration", "iterations"),
-            crate::text::count(s.stats.restarts, "restart", "restarts"),
-            match s.stats.stopped {
-                cem::StopReason::Budget => "budget spent",
-                cem::StopReason::Converged => "converged",
-                cem::StopReason::Iterations => "iteration limit",
-            }
-        )];
-        lines.push(format!(
-            "Searched at {} × {} cells, {} frames, {} surface points; verified at the cell's own {} × {} cells, {} frames.",
-            r.cols,
-            r.rows,
-            r.frames,
-            r.surface_points,
-            g.nx,
-            g.ny,
-            self.assessed.scene.frames()
-        ));
-        match s.stats.first_accepted_s {
-            Some(t) => lines.push(format!("First accepted proposal after {t:.2} s of search.")),
-            None => lines.push(format!(
-                "NO proposal was accepted at the cell's own resolution ({} verified): the best by reward \
-                 (return {:.3}) is shown with what still fails.",
-                crate::text::count(s.verified, "candidate", "candidates"),
-                s.reward
-            )),
+    /// Who proposed, for the measures file's header.
+    pub fn proposer_name(&self) -> String {
+        match &self.proposer {
+            ProposerInfo::Search(_) => "search".into(),
+            ProposerInfo::Policy { model, .. } => format!("policy {}", model.path),
         }
-        lines
+    }
+
+    /// What the proposer did and what came of it, in a few lines for the table and
+    /// Markdown views.
+    pub fn proposer_lines(&self) -> Vec<String> {
+        let g = &self.assessed.scene.grid;
+        let resolution = |verb: &str, r: &PolicyResolution| {
+            format!(
+                "{verb} at {} × {} cells, {} frames, {} surface points; verified at the cell's own {} × {} cells, {} frames.",
+                r.cols,
+                r.rows,
+                r.frames,
+                r.surface_points,
+                g.nx,
+                g.ny,
+                self.assessed.scene.frames()
+            )
+        };
+        let none_accepted = |verified: usize, reward: f64| {
+            format!(
+                "NO proposal was accepted at the cell's own resolution ({} verified): the best by reward \
+                 (return {reward:.3}) is shown with what still fails.",
+                crate::text::count(verified, "candidate", "candidates"),
+            )
+        };
+        match &self.proposer {
+            ProposerInfo::Search(s) => {
+                let mut lines = vec![format!(
+                    "Search: cross-entropy method, seed {}, {} complete action sequences in {:.1} s ({:.0}/s), {}, {}, stopped: {}.",
+                    s.seed,
+                    s.stats.assessments,
+                    s.stats.wall_s,
+                    s.stats.assessments_per_s,
+                    crate::text::count(s.stats.iterations, "iteration", "iterations"),
+                    crate::text::count(s.stats.restarts, "restart", "restarts"),
+                    match s.stats.stopped {
+                        cem::StopReason::Budget => "budget spent",
+                        cem::StopReason::Converged => "converged",
+                        cem::StopReason::Iterations => "iteration limit",
+                    }
+                )];
+                lines.push(resolution("Searched", &s.policy_resolution));
+                lines.push(match s.stats.first_accepted_s {
+                    Some(t) => format!("First accepted proposal after {t:.2} s of search."),
+                    None => none_accepted(s.verified, s.reward),
+                });
+                lines
+            }
+            ProposerInfo::Policy { model, rollouts: r, warning } => {
+                let trained_on: Vec<String> = model.trained_on.iter().map(|n| crate::text::quote(n)).collect();
+                let mut lines = vec![format!(
+                    "Proposer: policy {} (trained on {}, {} steps, seed {}), {} rollouts (seed {}), inference {:.1} ms ({:.2} ms per step over {}).",
+                    model.path,
+                    trained_on.join(", "),
+                    model.training_steps,
+                    model.training_seed,
+                    r.stats.rollouts,
+                    r.seed,
+                    r.stats.inference_ms,
+                    r.stats.ms_per_step,
+                    crate::text::count(r.stats.steps, "step", "steps"),
+                )];
+                lines.push(resolution("Rolled out", &model.policy_resolution));
+                lines.push(match r.first_accepted_s {
+                    Some(_) => format!(
+                        "Accepted at the cell's own resolution ({} verified, return {:.3}).",
+                        crate::text::count(r.verified, "candidate", "candidates"),
+                        r.reward
+                    ),
+                    None => none_accepted(r.verified, r.reward),
+                });
+                lines.extend(warning.iter().map(|w| format!("WARNING: {w}")));
+                lines
+            }
+        }
     }
 }
 
@@ -241,51 +402,162 @@ pub fn file_form(measures: &[Measure], cell: &Cell) -> Vec<Measure> {
         .collect()
 }
 
-/// Proposes measures for the cell at `path` by the cross-entropy method.
+/// Proposes measures for the cell at `path` with the proposer of `options`.
+///
+/// # Errors
+/// A cell or policy file that cannot be used (exit 2), ONNX Runtime missing (exit 3).
 pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error> {
     let start = Instant::now();
+    match &options.proposer {
+        Proposer::Search(cem) => propose_by_search(path, cem, options.progress, start),
+        Proposer::Policy(config) => propose_by_policy(path, config, start),
+    }
+}
+
+fn propose_by_search(path: &Path, config: &CemConfig, progress: bool, start: Instant) -> Result<Proposal, Error> {
     let assessed = AssessedCell::load(path)?;
-    let spec = Arc::new(EnvSpec::new(&assessed.cell, options.cem.env)?);
-    let bar = progress_bar(options.progress, options.cem.budget, &assessed.cell.file.name);
+    let spec = Arc::new(EnvSpec::new(&assessed.cell, config.env)?);
+    let bar = progress_bar(progress, config.budget, &assessed.cell.file.name);
     let mut verified = 0usize;
     let mut verify = |m: &[Measure]| {
         verified += 1;
         assessed.accepts(&file_form(m, &assessed.cell))
     };
-    let outcome = cem::search(spec, &options.cem, &mut verify, &bar);
+    let outcome = cem::search(spec, config, &mut verify, &bar);
     bar.finish_and_clear();
-    // The best accepted candidate: successes at the policy resolution in order of
-    // return, verified now if the search did not get to them.
+    let v = verify_ranked(&assessed, &outcome.archive, verified);
+    let info = SearchInfo {
+        method: "cem",
+        seed: config.seed,
+        budget_s: config.budget.as_secs_f64(),
+        population: config.population,
+        policy_resolution: config.env.into(),
+        stats: outcome.stats,
+        reward: v.candidate.map(|c| c.episode_return).unwrap_or(0.0),
+        policy_success: v.candidate.is_some_and(|c| c.success),
+        verified: v.verified,
+    };
+    Ok(v.into_proposal(assessed, ProposerInfo::Search(info), start))
+}
+
+fn propose_by_policy(path: &Path, config: &PolicyConfig, start: Instant) -> Result<Proposal, Error> {
+    // The policy file first: a wrong one is named before the cell is assessed.
+    let mut policy = Policy::load(&config.model)?;
+    let assessed = AssessedCell::load(path)?;
+    let spec = Arc::new(EnvSpec::new(&assessed.cell, policy.metadata.env)?);
+    if let Some(why) = policy.metadata.misfit(&spec) {
+        return Err(Error::Input(InputError::new(
+            &config.model,
+            "metadata",
+            format!("{why}; it cannot read the cell {}", crate::text::shown_path(path)),
+        )));
+    }
+    let digest = cell_digest(path).map_err(|e| InputError::new(path, "", e))?;
+    let m = &policy.metadata;
+    let trained = m.trained_cell(&assessed.cell.file.name);
+    let trained_on_this_cell = trained.is_some_and(|c| c.sha256 == digest);
+    let model_shown = crate::text::shown_path(&config.model);
+    let warning = (!trained_on_this_cell).then(|| {
+        let which = match trained {
+            Some(_) => "was trained on another version of this cell (the cell file's SHA-256 differs)",
+            None => "was not trained on this cell",
+        };
+        format!(
+            "the policy {model_shown} {which}: its proposal may not be accepted. Train a policy on this cell with \
+             `riskrl train {}`, or propose by search with `--search cem`.",
+            crate::text::shown_path(path)
+        )
+    });
+    let (candidates, stats) = rollouts(&mut policy, &spec, config.samples, config.seed)?;
+    let ranked = rank_rollouts(candidates);
+    let v = verify_ranked(&assessed, &ranked, 0);
+    let m = &policy.metadata;
+    let model = ModelInfo {
+        path: model_shown,
+        sha256: policy.sha256.clone(),
+        riskrl_version: m.riskrl_version.clone(),
+        trained_on: m.training.cells.iter().map(|c| c.name.clone()).collect(),
+        training_steps: m.training.steps,
+        training_seed: m.training.seed,
+        policy_resolution: m.env.into(),
+        trained_on_this_cell,
+    };
+    let accepted = v.report.summary.accepted;
+    let rollouts = RolloutInfo {
+        samples: config.samples,
+        seed: config.seed,
+        stats,
+        reward: v.candidate.map(|c| c.episode_return).unwrap_or(0.0),
+        policy_success: v.candidate.is_some_and(|c| c.success),
+        verified: v.verified,
+        first_accepted_s: accepted.then(|| start.elapsed().as_secs_f64()),
+    };
+    let mut proposal = v.into_proposal(assessed, ProposerInfo::Policy { model, rollouts, warning: warning.clone() }, start);
+    proposal.report.notes.extend(warning);
+    Ok(proposal)
+}
+
+/// Rollout candidates best first for verification: successes at the policy
+/// resolution before the rest, each by return; of rollouts that built the same
+/// measures only the better is kept (verifying it twice would tell nothing new).
+fn rank_rollouts(mut candidates: Vec<Candidate>) -> Vec<(Candidate, Option<bool>)> {
+    // A stable sort: on a tie the deterministic rollout (the first) stays ahead.
+    candidates.sort_by(|a, b| (b.success, b.episode_return).partial_cmp(&(a.success, a.episode_return)).unwrap_or(std::cmp::Ordering::Equal));
+    let mut ranked: Vec<(Candidate, Option<bool>)> = Vec::with_capacity(candidates.len());
+    for c in candidates {
+        if !ranked.iter().any(|(r, _)| r.measures == c.measures) {
+            ranked.push((c, None));
+        }
+    }
+    ranked
+}
+
+/// The chosen candidate, verified at the cell's own resolution.
+struct Verified<'a> {
+    candidate: Option<&'a Candidate>,
+    /// In file form, as verified.
+    measures: Vec<Measure>,
+    applied: Applied,
+    report: Report,
+    /// Candidates verified, the proposed one included.
+    verified: usize,
+}
+
+/// Chooses among `ranked` (best first, each with the verifier's verdict if it gave one
+/// already): the first success at the policy resolution that the cell's own resolution
+/// accepts, else the best, reported with what still fails. `verified` counts the
+/// verifications made before.
+fn verify_ranked<'a>(assessed: &AssessedCell, ranked: &'a [(Candidate, Option<bool>)], mut verified: usize) -> Verified<'a> {
     let mut chosen = None;
-    for (candidate, verdict) in &outcome.archive {
+    for (candidate, verdict) in ranked {
         if !candidate.success {
             continue;
         }
         let ok = match verdict {
             Some(ok) => *ok,
-            None => verify(&candidate.measures),
+            None => {
+                verified += 1;
+                assessed.accepts(&file_form(&candidate.measures, &assessed.cell))
+            }
         };
         if ok {
             chosen = Some(candidate);
             break;
         }
     }
-    let fallback = outcome.archive.first().map(|(c, _)| c);
+    let fallback = ranked.first().map(|(c, _)| c);
     let candidate = chosen.or(fallback);
     let measures = candidate.map(|c| file_form(&c.measures, &assessed.cell)).unwrap_or_default();
     let (applied, report) = assessed.verify(&measures);
-    let search = SearchInfo {
-        method: "cem",
-        seed: options.cem.seed,
-        budget_s: options.cem.budget.as_secs_f64(),
-        population: options.cem.population,
-        policy_resolution: options.cem.env.into(),
-        stats: outcome.stats,
-        reward: candidate.map(|c| c.episode_return).unwrap_or(0.0),
-        policy_success: candidate.is_some_and(|c| c.success),
-        verified: verified + usize::from(chosen.is_none() && fallback.is_some_and(|c| !c.success)),
-    };
-    Ok(Proposal { assessed, measures, applied, report, search, wall_s: start.elapsed().as_secs_f64() })
+    verified += usize::from(chosen.is_none() && fallback.is_some_and(|c| !c.success));
+    Verified { candidate, measures, applied, report, verified }
+}
+
+impl Verified<'_> {
+    fn into_proposal(self, assessed: AssessedCell, proposer: ProposerInfo, start: Instant) -> Proposal {
+        let Verified { measures, applied, report, .. } = self;
+        Proposal { assessed, measures, applied, report, proposer, wall_s: start.elapsed().as_secs_f64() }
+    }
 }
 
 /// A bar over the budget with the best reward and assessments/s; drawn only on a

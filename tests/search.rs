@@ -10,7 +10,7 @@ use std::time::Duration;
 use riskrl::cell::Cell;
 use riskrl::env::EnvConfig;
 use riskrl::measures::load_measures;
-use riskrl::propose::{ProposeOptions, file_form, measures_file_text, propose};
+use riskrl::propose::{ProposeOptions, Proposer, file_form, measures_file_text, propose};
 use riskrl::search::cem::CemConfig;
 
 /// Catches hangs only: a refusal takes milliseconds.
@@ -83,7 +83,7 @@ fn small_search(seed: u64) -> ProposeOptions {
         env: EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 },
         ..Default::default()
     };
-    ProposeOptions { cem, progress: false }
+    ProposeOptions { proposer: Proposer::Search(cem), progress: false }
 }
 
 #[test]
@@ -92,12 +92,13 @@ fn cem_is_deterministic_per_seed() {
     let a = propose(&cell, &small_search(3)).unwrap();
     let b = propose(&cell, &small_search(3)).unwrap();
     let c = propose(&cell, &small_search(4)).unwrap();
-    assert_eq!(a.search.stats.iterations, 3);
-    assert_eq!(a.search.stats.assessments, 48);
+    let (a_s, b_s, c_s) = (a.proposer.search().unwrap(), b.proposer.search().unwrap(), c.proposer.search().unwrap());
+    assert_eq!(a_s.stats.iterations, 3);
+    assert_eq!(a_s.stats.assessments, 48);
     assert_eq!(a.measures, b.measures);
-    assert_eq!(a.search.reward, b.search.reward);
-    assert_eq!(a.search.verified, b.search.verified);
-    assert_ne!((&a.measures, a.search.reward), (&c.measures, c.search.reward), "another seed, another search");
+    assert_eq!(a_s.reward, b_s.reward);
+    assert_eq!(a_s.verified, b_s.verified);
+    assert_ne!((&a.measures, a_s.reward), (&c.measures, c_s.reward), "another seed, another search");
 }
 
 #[test]
@@ -206,8 +207,9 @@ fn bad_usage_is_refused_in_one_line() {
     let (empty, broken) = (s(&empty), s(&broken));
     let cem = ["--search", "cem"];
     let cases: Vec<(&str, Vec<&str>, &[&str])> = vec![
-        ("no proposer", vec!["propose", &cell], &["--search", "no trained model", "--search cem"]),
-        ("a model", [&["propose", &cell, "--model", "p.onnx"][..], &cem].concat(), &["--model", "not supported"]),
+        ("a budget without search", vec!["propose", &cell, "--budget", "5"], &["--budget", "--search cem"]),
+        ("a model and a search", [&["propose", &cell, "--model", "p.onnx"][..], &cem].concat(), &["--model", "not both"]),
+        ("samples for a search", [&["propose", &cell, "--samples", "4"][..], &cem].concat(), &["--samples", "--budget"]),
         ("zero budget", [&["propose", &cell, "--budget", "0"][..], &cem].concat(), &["--budget", "more than 0"]),
         ("NaN budget", [&["propose", &cell, "--budget", "nan"][..], &cem].concat(), &["--budget", "NaN"]),
         ("huge budget", [&["propose", &cell, "--budget", "1e9"][..], &cem].concat(), &["--budget", "at most"]),
@@ -218,7 +220,7 @@ fn bad_usage_is_refused_in_one_line() {
         ),
         ("out is the cell", [&["propose", &cell, "--out", &cell][..], &cem].concat(), &["--out", "cell file itself"]),
         ("cell missing", [&["propose", "nope.yaml"][..], &cem].concat(), &["nope.yaml", "cannot read"]),
-        ("eval without proposer", vec!["eval", &empty], &["--search cem"]),
+        ("eval with a budget but no search", vec!["eval", &empty, "--budget", "3"], &["--budget", "--search cem"]),
         ("eval of an empty folder", [&["eval", &empty][..], &cem].concat(), &["empty", "no cell files"]),
         ("eval of a file", [&["eval", &cell][..], &cem].concat(), &["cell.yaml", "not a folder"]),
         ("eval with a broken cell", [&["eval", &broken][..], &cem].concat(), &["b.yaml", "robot.payload"]),

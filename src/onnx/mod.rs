@@ -6,4 +6,5 @@
 pub mod contract;
 pub mod graph;
 pub mod proto;
+pub mod rollouts;
 pub mod runtime;

@@ -256,8 +256,8 @@ impl Policy {
             if data.len() != len {
                 return Err(refuse(format!("output `{name}` has {} values; its metadata promise {len}", data.len())));
             }
-            if data.iter().any(|v| v.is_nan()) {
-                return Err(refuse(format!("output `{name}` holds NaN: the policy's weights are broken")));
+            if data.iter().any(|v| !v.is_finite()) {
+                return Err(refuse(format!("output `{name}` holds values that are not finite numbers: the policy is broken")));
             }
             Ok(data.to_vec())
         };

@@ -103,7 +103,7 @@ impl Candidate {
 }
 
 /// Hazards above the acceptable level plus failed checks in the environment's state.
-fn shortfall(env: &crate::env::Env, cell: &crate::cell::Cell) -> usize {
+pub(crate) fn shortfall(env: &crate::env::Env, cell: &crate::cell::Cell) -> usize {
     let applied = env.applied();
     let acceptable = cell.file.risk.acceptable;
     let unacceptable = applied.assessment.hazards.iter().filter(|h| h.worst.level > acceptable).count();
@@ -228,7 +228,7 @@ impl Distribution {
 }
 
 /// A type drawn from `probs` restricted to the valid types of `mask`.
-fn sample_type(probs: &[f64; 5], mask: [bool; 5], rng: &mut SplitMix64) -> ActionType {
+pub(crate) fn sample_type(probs: &[f64; 5], mask: [bool; 5], rng: &mut SplitMix64) -> ActionType {
     let total: f64 = (0..5).filter(|&t| mask[t]).map(|t| probs[t]).sum();
     let mut u = rng.next_f64() * total;
     let mut last = ActionType::End;
@@ -244,7 +244,7 @@ fn sample_type(probs: &[f64; 5], mask: [bool; 5], rng: &mut SplitMix64) -> Actio
 }
 
 /// A standard normal draw (Box–Muller).
-fn normal(rng: &mut SplitMix64) -> f64 {
+pub(crate) fn normal(rng: &mut SplitMix64) -> f64 {
     let u1 = rng.next_f64().max(f64::MIN_POSITIVE);
     let u2 = rng.next_f64();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
