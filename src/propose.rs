@@ -323,10 +323,10 @@ impl Proposal {
             ProposerInfo::Policy { model, rollouts: r, warning } => {
                 let trained_on: Vec<String> = model.trained_on.iter().map(|n| crate::text::quote(n)).collect();
                 let mut lines = vec![format!(
-                    "Proposer: policy {} (trained on {}, {} steps, seed {}), {} rollouts (seed {}), inference {:.1} ms ({:.2} ms per step over {}).",
+                    "Proposer: policy {} (trained on {}, {}, seed {}), {} rollouts (seed {}), inference {:.1} ms ({:.2} ms per step over {}).",
                     model.path,
                     trained_on.join(", "),
-                    model.training_steps,
+                    crate::text::count(model.training_steps as usize, "step", "steps"),
                     model.training_seed,
                     r.stats.rollouts,
                     r.seed,

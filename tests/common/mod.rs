@@ -85,11 +85,21 @@ pub fn run_bounded<S: AsRef<std::ffi::OsStr>>(
     args: &[S],
     limit: std::time::Duration,
 ) -> (Option<i32>, Vec<u8>, String, std::time::Duration) {
+    run_bounded_with_env(args, &[], limit)
+}
+
+/// [`run_bounded`] with environment variables set for the child.
+pub fn run_bounded_with_env<S: AsRef<std::ffi::OsStr>>(
+    args: &[S],
+    env: &[(&str, &str)],
+    limit: std::time::Duration,
+) -> (Option<i32>, Vec<u8>, String, std::time::Duration) {
     use std::io::Read;
     use std::process::{Command, Stdio};
     let start = std::time::Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_riskrl"))
         .args(args)
+        .envs(env.iter().copied())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

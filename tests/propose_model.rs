@@ -1,0 +1,224 @@
+//! `propose --model`: the shipped policy proposes for both examples and a fresh
+//! `verify` accepts the measures file; policy files that are broken, foreign or made
+//! for other cells are refused in one line naming the file; a cell the policy has not
+//! seen gets a warning; a missing ONNX Runtime is exit 3 with the way to install it.
+//! The runtime comes from `scripts/setup-ort.sh` (run by `scripts/test.sh`).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use prost::Message;
+use riskrl::onnx::proto::ModelProto;
+
+/// Catches hangs only: a refusal takes milliseconds, a proposal about a second.
+const HANG_LIMIT: Duration = Duration::from_secs(10);
+/// A whole proposal with loading and verification, with room for a shared machine.
+const PROPOSE_LIMIT: Duration = Duration::from_secs(60);
+
+fn shipped_model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/policy.onnx")
+}
+
+fn example(name: &str) -> PathBuf {
+    common::examples().join(name).join("cell.yaml")
+}
+
+fn s(p: &Path) -> String {
+    p.to_string_lossy().into_owned()
+}
+
+fn run(args: &[&str], env: &[(&str, &str)], limit: Duration) -> (Option<i32>, String, String, Duration) {
+    let (code, stdout, stderr, took) = common::run_bounded_with_env(args, env, limit);
+    (code, String::from_utf8_lossy(&stdout).into_owned(), stderr, took)
+}
+
+fn decode(path: &Path) -> ModelProto {
+    ModelProto::decode(std::fs::read(path).expect("read the shipped policy").as_slice()).expect("decode the policy")
+}
+
+fn write_model(dir: &Path, name: &str, model: &ModelProto) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, model.encode_to_vec()).unwrap();
+    s(&path)
+}
+
+/// The shipped policy with metadata property `key` set to `value`.
+fn with_property(model: &ModelProto, key: &str, value: &str) -> ModelProto {
+    let mut m = model.clone();
+    let entry = m.metadata_props.iter_mut().find(|e| e.key == key).expect("the property exists");
+    entry.value = value.into();
+    m
+}
+
+/// A workspace-sharing cell under another name (or with another comment: the same
+/// name, another file digest), written where its robot path still resolves.
+fn variant_of_workspace_sharing(dir: &Path, file: &str, edit: impl Fn(String) -> String) -> String {
+    let robots = common::examples().join("robots");
+    let text = std::fs::read_to_string(example("workspace-sharing")).unwrap();
+    let text = text.replace("../robots/", &format!("{}/", robots.display()));
+    let path = dir.join(file);
+    std::fs::write(&path, edit(text)).unwrap();
+    s(&path)
+}
+
+/// The shipped policy on an example: accepted, the JSON with before, after, model and
+/// inference time, the SVG drawn, and the measures file passes a fresh `verify`.
+fn policy_proposal_passes_fresh_verify(name: &str) {
+    let dir = common::scratch_dir(&format!("propose-model-{name}"));
+    let cell = s(&example(name));
+    let (out, svg) = (s(&dir.join("measures.yaml")), s(&dir.join("before-after.svg")));
+    let model = s(&shipped_model());
+    let args = ["propose", &cell, "--model", &model, "--samples", "16", "--out", &out, "--svg", &svg, "--format", "json"];
+    let (code, stdout, stderr, took) = run(&args, &[], PROPOSE_LIMIT);
+    assert_eq!(code, Some(0), "{name}: not accepted after {took:?}\n{stderr}\n{stdout}");
+    assert!(!stderr.contains("warning"), "{name}: the policy was trained on this example: {stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("propose JSON");
+    for key in ["before", "after", "measures", "checks", "hazards", "model", "rollouts", "inference_ms"] {
+        assert!(json.get(key).is_some(), "{name}: no `{key}` in {stdout}");
+    }
+    assert!(json.get("search").is_none(), "{name}: `search` is for the search proposer");
+    assert_eq!(json["accepted"], true);
+    assert_eq!(json["before"]["accepted"], false, "{name}: the example needs measures");
+    let m = &json["model"];
+    assert_eq!(m["sha256"].as_str().unwrap().len(), 64);
+    assert_eq!(m["trained_on_this_cell"], true);
+    assert!(m["trained_on"].as_array().unwrap().iter().any(|c| c == name), "{name}: {m}");
+    assert!(m["policy_resolution"]["frames"].as_u64().unwrap() >= 2);
+    assert_eq!(json["rollouts"]["rollouts"], 17);
+    let inference_ms = json["inference_ms"].as_f64().unwrap();
+    eprintln!(
+        "{name}: whole run {took:.2?}, inference {inference_ms:.1} ms, {:.2} ms per step",
+        json["rollouts"]["ms_per_step"].as_f64().unwrap()
+    );
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.contains("with the proposed measures"));
+    let (code, stdout, stderr, _) = run(&["verify", &cell, "--measures", &out], &[], PROPOSE_LIMIT);
+    assert_eq!(code, Some(0), "{name}: fresh verify refused the written measures\n{stderr}\n{stdout}");
+}
+
+#[test]
+fn policy_proposal_for_workspace_sharing_passes_fresh_verify() {
+    policy_proposal_passes_fresh_verify("workspace-sharing");
+}
+
+#[test]
+fn policy_proposal_for_direct_collaboration_passes_fresh_verify() {
+    policy_proposal_passes_fresh_verify("direct-collaboration");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
+    let cell = s(&example("workspace-sharing"));
+    let model = s(&shipped_model());
+    let args = ["propose", &cell, "--model", &model, "--samples", "4", "--seed", "7"];
+    let (a, b) = (run(&args, &[], PROPOSE_LIMIT), run(&args, &[], PROPOSE_LIMIT));
+    let measures = |table: &str| table.lines().filter(|l| l.contains("barrier") || l.contains("zone")).map(String::from).collect::<Vec<_>>();
+    assert_eq!(measures(&a.1), measures(&b.1), "{}\n{}", a.1, b.1);
+    assert!(a.1.contains("Proposer: policy") && a.1.contains("5 rollouts"), "{}", a.1);
+}
+
+#[test]
+fn a_cell_the_policy_was_not_trained_on_gets_a_warning() {
+    let dir = common::scratch_dir("propose-model-untrained");
+    let model = s(&shipped_model());
+    let renamed = variant_of_workspace_sharing(&dir, "renamed.yaml", |t| {
+        t.replace("name: workspace-sharing", "name: workspace-sharing-copy")
+    });
+    let edited = variant_of_workspace_sharing(&dir, "edited.yaml", |t| t + "\n# edited after training\n");
+    for (cell, says) in [(&renamed, "was not trained on this cell"), (&edited, "another version of this cell")] {
+        let (code, stdout, stderr, _) = run(&["propose", cell, "--model", &model, "--format", "md"], &[], PROPOSE_LIMIT);
+        assert!(matches!(code, Some(0 | 1)), "{cell}: {stderr}");
+        let warning: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
+        assert_eq!(warning.len(), 1, "{cell}: {stderr}");
+        for part in [says, "may not be accepted", "riskrl train", cell.as_str()] {
+            assert!(warning[0].contains(part), "{cell}: `{part}` not in {stderr}");
+            assert!(stdout.contains(part), "{cell}: the report lacks `{part}`:\n{stdout}");
+        }
+    }
+}
+
+#[test]
+fn mistaken_model_files_are_refused_in_one_line() {
+    let dir = common::scratch_dir("propose-model-hostile");
+    let cell = s(&example("workspace-sharing"));
+    let shipped = decode(&shipped_model());
+    let folder = s(&dir);
+    let missing = s(&dir.join("missing.onnx"));
+    let empty = dir.join("empty.onnx");
+    std::fs::write(&empty, b"").unwrap();
+    let random = dir.join("random.onnx");
+    // A fixed byte pattern that is no protobuf: field 0 with an invalid wire type.
+    std::fs::write(&random, (0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8 | 0x07).collect::<Vec<u8>>())
+        .unwrap();
+    let huge = dir.join("huge.onnx");
+    std::fs::File::create(&huge).unwrap().set_len(65 << 20).unwrap();
+    let mut bare = shipped.clone();
+    bare.metadata_props.clear();
+    let bare = write_model(&dir, "bare.onnx", &bare);
+    let max_actions = shipped.metadata_props.iter().find(|e| e.key == "riskrl.max_actions").unwrap().value.clone();
+    let more_actions = (max_actions.parse::<usize>().unwrap() + 4).to_string();
+    let other_actions = write_model(&dir, "actions.onnx", &with_property(&shipped, "riskrl.max_actions", &more_actions));
+    let other_grid = write_model(&dir, "grid.onnx", &with_property(&shipped, "riskrl.rows", "48"));
+    let huge_grid = write_model(&dir, "huge-grid.onnx", &with_property(&shipped, "riskrl.frames", "100000000"));
+    let bad_training = write_model(&dir, "training.onnx", &with_property(&shipped, "riskrl.training", "{"));
+    let mut renamed = shipped.clone();
+    let graph = renamed.graph.as_mut().unwrap();
+    graph.input.iter_mut().filter(|i| i.name == "grids").for_each(|i| i.name = "grid".into());
+    for node in &mut graph.node {
+        node.input.iter_mut().filter(|i| *i == "grids").for_each(|i| *i = "grid".into());
+    }
+    let renamed = write_model(&dir, "renamed.onnx", &renamed);
+    let tiny = s(&example("tiny-aisle"));
+    let (empty, random, huge, shipped_path) = (s(&empty), s(&random), s(&huge), s(&shipped_model()));
+    let actions_expected = ["actions.onnx", "`actions`", more_actions.as_str()];
+    let cases: Vec<(&str, &str, &str, &[&str])> = vec![
+        ("a folder", &cell, &folder, &["a folder"]),
+        ("a missing file", &cell, &missing, &["missing.onnx", "cannot read"]),
+        ("an empty file", &cell, &empty, &["empty.onnx", "is empty"]),
+        ("random bytes", &cell, &random, &["random.onnx", "not an ONNX model"]),
+        ("over the size limit", &cell, &huge, &["huge.onnx", "over the limit"]),
+        ("ONNX without riskrl metadata", &cell, &bare, &["bare.onnx", "not a riskrl policy"]),
+        ("metadata of another max_actions", &cell, &other_actions, &actions_expected),
+        ("metadata of another grid", &cell, &other_grid, &["grid.onnx", "`grids`", "48"]),
+        ("a resolution nobody can run", &cell, &huge_grid, &["huge-grid.onnx", "100000000 frames", "over the limit"]),
+        ("broken training metadata", &cell, &bad_training, &["training.onnx", "riskrl.training"]),
+        ("an input of another name", &cell, &renamed, &["renamed.onnx", "no input `grids`", "grid"]),
+        ("a cell of fewer actions", &tiny, &shipped_path, &["policy.onnx", "max_actions", "tiny-aisle"]),
+    ];
+    let mut slowest = (Duration::ZERO, "");
+    for (what, cell, model, expect) in &cases {
+        let (code, stdout, stderr, took) = run(&["propose", cell, "--model", model], &[], HANG_LIMIT);
+        assert_eq!(code, Some(2), "{what}: {stderr}");
+        assert!(stdout.is_empty(), "{what}: stdout {stdout}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{what}: {stderr}");
+        for e in *expect {
+            assert!(stderr.contains(e), "{what}: `{e}` not in {stderr}");
+        }
+        if took > slowest.0 {
+            slowest = (took, what);
+        }
+    }
+    eprintln!("slowest refusal: {} in {:?}", slowest.1, slowest.0);
+}
+
+#[test]
+fn a_missing_runtime_is_exit_3_with_the_install_hint() {
+    let cell = s(&example("workspace-sharing"));
+    let model = s(&shipped_model());
+    let dir = common::scratch_dir("propose-model-runtime");
+    let not_a_library = dir.join("libonnxruntime.so.1.31.1");
+    std::fs::write(&not_a_library, b"not a shared library").unwrap();
+    let missing = s(&dir.join("nowhere/libonnxruntime.so.1.31.1"));
+    for lib in [missing, s(&not_a_library)] {
+        let (code, stdout, stderr, _) =
+            run(&["propose", &cell, "--model", &model], &[("RISKRL_ONNXRUNTIME", &lib)], HANG_LIMIT);
+        assert_eq!(code, Some(3), "{lib}: {stderr}");
+        assert!(stdout.is_empty(), "{stdout}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+        for part in ["RISKRL_ONNXRUNTIME", lib.as_str(), "scripts/setup-ort.sh"] {
+            assert!(stderr.contains(part), "`{part}` not in {stderr}");
+        }
+    }
+}
