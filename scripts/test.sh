@@ -6,6 +6,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# ONNX Runtime for `propose --model` (from the cache, downloaded on first use).
+scripts/setup-ort.sh
 cargo test --release --locked
 
 # Training: torch from the cache (installed on first use), then the tch tests.
