@@ -30,7 +30,8 @@ fn main() {
         let (mut rates, mut firsts, mut accepted) = (Vec::new(), Vec::new(), 0);
         for seed in 0..seeds {
             let cem = CemConfig { budget: Duration::from_secs_f64(budget), seed, ..Default::default() };
-            let p = propose(&cell, &ProposeOptions { proposer: Proposer::Search(cem), progress: false }).unwrap_or_else(|e| panic!("{e}"));
+            let p = propose(&cell, &ProposeOptions { proposer: Proposer::Search(cem), progress: false })
+                .unwrap_or_else(|e| panic!("{e}"));
             let s = &p.proposer.search().expect("a search proposal").stats;
             println!(
                 "{name} seed={seed} accepted={} assessments_per_s={:.0} first_accepted_s={}",

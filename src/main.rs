@@ -266,13 +266,13 @@ impl ProposerArgs {
             return Err(usage_error("--model", "give either --model or --search, not both".into()));
         }
         if self.search.is_some() && self.samples.is_some() {
-            return Err(usage_error("--samples", "sets the policy's rollouts; the search (--search) has --budget".into()));
+            return Err(usage_error(
+                "--samples",
+                "sets the policy's rollouts; the search (--search) has --budget".into(),
+            ));
         }
         if self.search.is_none() && self.budget.is_some() {
-            return Err(usage_error(
-                "--budget",
-                "limits the search (--search cem); the policy needs no budget".into(),
-            ));
+            return Err(usage_error("--budget", "limits the search (--search cem); the policy needs no budget".into()));
         }
         if self.search.is_none() {
             let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
@@ -507,7 +507,8 @@ fn eval_command(dir: &Path, proposer: &ProposerArgs, format: Format, svg: Option
         let times: Vec<Option<f64>> = report.cells.iter().map(|c| c.first_accepted_s).collect();
         let title = shown_path(dir);
         // The policy has no budget: the axis runs to the slowest cell.
-        let axis_s = report.summary.budget_s.unwrap_or_else(|| report.cells.iter().map(|c| c.wall_s).fold(0.0, f64::max));
+        let axis_s =
+            report.summary.budget_s.unwrap_or_else(|| report.cells.iter().map(|c| c.wall_s).fold(0.0, f64::max));
         write_output(path, "--svg", &riskrl::svg::acceptance_vs_budget(&title, &times, axis_s))?;
     }
     print!("{text}");

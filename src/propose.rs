@@ -19,12 +19,12 @@ use crate::env::{EnvConfig, EnvSpec};
 use crate::error::{Error, InputError};
 use crate::measures::{Applied, DetectionBarrier, Measure, MeasureEntry, PhysicalBarrier, TcpZone};
 use crate::measures::{ZONE_MAX_HEIGHT_M, apply_measures, validate_measure};
-use crate::report::{HazardEntry, Report, Summary};
-use crate::risk::{Assessment, Check, Conditions, RiskModel, assess};
-use crate::scene::Scene;
 use crate::onnx::contract::cell_digest;
 use crate::onnx::rollouts::{RolloutStats, rollouts};
 use crate::onnx::runtime::Policy;
+use crate::report::{HazardEntry, Report, Summary};
+use crate::risk::{Assessment, Check, Conditions, RiskModel, assess};
+use crate::scene::Scene;
 use crate::search::cem::{self, Candidate, CemConfig, SearchStats};
 
 /// Which proposer, and its settings.
@@ -492,7 +492,8 @@ fn propose_by_policy(path: &Path, config: &PolicyConfig, start: Instant) -> Resu
         verified: v.verified,
         first_accepted_s: accepted.then(|| start.elapsed().as_secs_f64()),
     };
-    let mut proposal = v.into_proposal(assessed, ProposerInfo::Policy { model, rollouts, warning: warning.clone() }, start);
+    let mut proposal =
+        v.into_proposal(assessed, ProposerInfo::Policy { model, rollouts, warning: warning.clone() }, start);
     proposal.report.notes.extend(warning);
     Ok(proposal)
 }
@@ -502,7 +503,9 @@ fn propose_by_policy(path: &Path, config: &PolicyConfig, start: Instant) -> Resu
 /// measures only the better is kept (verifying it twice would tell nothing new).
 fn rank_rollouts(mut candidates: Vec<Candidate>) -> Vec<(Candidate, Option<bool>)> {
     // A stable sort: on a tie the deterministic rollout (the first) stays ahead.
-    candidates.sort_by(|a, b| (b.success, b.episode_return).partial_cmp(&(a.success, a.episode_return)).unwrap_or(std::cmp::Ordering::Equal));
+    candidates.sort_by(|a, b| {
+        (b.success, b.episode_return).partial_cmp(&(a.success, a.episode_return)).unwrap_or(std::cmp::Ordering::Equal)
+    });
     let mut ranked: Vec<(Candidate, Option<bool>)> = Vec::with_capacity(candidates.len());
     for c in candidates {
         if !ranked.iter().any(|(r, _)| r.measures == c.measures) {
@@ -527,7 +530,11 @@ struct Verified<'a> {
 /// already): the first success at the policy resolution that the cell's own resolution
 /// accepts, else the best, reported with what still fails. `verified` counts the
 /// verifications made before.
-fn verify_ranked<'a>(assessed: &AssessedCell, ranked: &'a [(Candidate, Option<bool>)], mut verified: usize) -> Verified<'a> {
+fn verify_ranked<'a>(
+    assessed: &AssessedCell,
+    ranked: &'a [(Candidate, Option<bool>)],
+    mut verified: usize,
+) -> Verified<'a> {
     let mut chosen = None;
     for (candidate, verdict) in ranked {
         if !candidate.success {

@@ -70,7 +70,8 @@ fn policy_proposal_passes_fresh_verify(name: &str) {
     let cell = s(&example(name));
     let (out, svg) = (s(&dir.join("measures.yaml")), s(&dir.join("before-after.svg")));
     let model = s(&shipped_model());
-    let args = ["propose", &cell, "--model", &model, "--samples", "16", "--out", &out, "--svg", &svg, "--format", "json"];
+    let args =
+        ["propose", &cell, "--model", &model, "--samples", "16", "--out", &out, "--svg", &svg, "--format", "json"];
     let (code, stdout, stderr, took) = run(&args, &[], PROPOSE_LIMIT);
     assert_eq!(code, Some(0), "{name}: not accepted after {took:?}\n{stderr}\n{stdout}");
     assert!(!stderr.contains("warning"), "{name}: the policy was trained on this example: {stderr}");
@@ -114,7 +115,9 @@ fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
     let model = s(&shipped_model());
     let args = ["propose", &cell, "--model", &model, "--samples", "4", "--seed", "7"];
     let (a, b) = (run(&args, &[], PROPOSE_LIMIT), run(&args, &[], PROPOSE_LIMIT));
-    let measures = |table: &str| table.lines().filter(|l| l.contains("barrier") || l.contains("zone")).map(String::from).collect::<Vec<_>>();
+    let measures = |table: &str| {
+        table.lines().filter(|l| l.contains("barrier") || l.contains("zone")).map(String::from).collect::<Vec<_>>()
+    };
     assert_eq!(measures(&a.1), measures(&b.1), "{}\n{}", a.1, b.1);
     assert!(a.1.contains("Proposer: policy") && a.1.contains("5 rollouts"), "{}", a.1);
 }
@@ -128,7 +131,8 @@ fn a_cell_the_policy_was_not_trained_on_gets_a_warning() {
     });
     let edited = variant_of_workspace_sharing(&dir, "edited.yaml", |t| t + "\n# edited after training\n");
     for (cell, says) in [(&renamed, "was not trained on this cell"), (&edited, "another version of this cell")] {
-        let (code, stdout, stderr, _) = run(&["propose", cell, "--model", &model, "--format", "md"], &[], PROPOSE_LIMIT);
+        let (code, stdout, stderr, _) =
+            run(&["propose", cell, "--model", &model, "--format", "md"], &[], PROPOSE_LIMIT);
         assert!(matches!(code, Some(0 | 1)), "{cell}: {stderr}");
         let warning: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
         assert_eq!(warning.len(), 1, "{cell}: {stderr}");
@@ -150,8 +154,11 @@ fn mistaken_model_files_are_refused_in_one_line() {
     std::fs::write(&empty, b"").unwrap();
     let random = dir.join("random.onnx");
     // A fixed byte pattern that is no protobuf: field 0 with an invalid wire type.
-    std::fs::write(&random, (0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8 | 0x07).collect::<Vec<u8>>())
-        .unwrap();
+    std::fs::write(
+        &random,
+        (0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8 | 0x07).collect::<Vec<u8>>(),
+    )
+    .unwrap();
     let huge = dir.join("huge.onnx");
     std::fs::File::create(&huge).unwrap().set_len(65 << 20).unwrap();
     let mut bare = shipped.clone();
@@ -159,7 +166,8 @@ fn mistaken_model_files_are_refused_in_one_line() {
     let bare = write_model(&dir, "bare.onnx", &bare);
     let max_actions = shipped.metadata_props.iter().find(|e| e.key == "riskrl.max_actions").unwrap().value.clone();
     let more_actions = (max_actions.parse::<usize>().unwrap() + 4).to_string();
-    let other_actions = write_model(&dir, "actions.onnx", &with_property(&shipped, "riskrl.max_actions", &more_actions));
+    let other_actions =
+        write_model(&dir, "actions.onnx", &with_property(&shipped, "riskrl.max_actions", &more_actions));
     let other_grid = write_model(&dir, "grid.onnx", &with_property(&shipped, "riskrl.rows", "48"));
     let huge_grid = write_model(&dir, "huge-grid.onnx", &with_property(&shipped, "riskrl.frames", "100000000"));
     let bad_training = write_model(&dir, "training.onnx", &with_property(&shipped, "riskrl.training", "{"));

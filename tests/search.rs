@@ -208,8 +208,16 @@ fn bad_usage_is_refused_in_one_line() {
     let cem = ["--search", "cem"];
     let cases: Vec<(&str, Vec<&str>, &[&str])> = vec![
         ("a budget without search", vec!["propose", &cell, "--budget", "5"], &["--budget", "--search cem"]),
-        ("a model and a search", [&["propose", &cell, "--model", "p.onnx"][..], &cem].concat(), &["--model", "not both"]),
-        ("samples for a search", [&["propose", &cell, "--samples", "4"][..], &cem].concat(), &["--samples", "--budget"]),
+        (
+            "a model and a search",
+            [&["propose", &cell, "--model", "p.onnx"][..], &cem].concat(),
+            &["--model", "not both"],
+        ),
+        (
+            "samples for a search",
+            [&["propose", &cell, "--samples", "4"][..], &cem].concat(),
+            &["--samples", "--budget"],
+        ),
         ("zero budget", [&["propose", &cell, "--budget", "0"][..], &cem].concat(), &["--budget", "more than 0"]),
         ("NaN budget", [&["propose", &cell, "--budget", "nan"][..], &cem].concat(), &["--budget", "NaN"]),
         ("huge budget", [&["propose", &cell, "--budget", "1e9"][..], &cem].concat(), &["--budget", "at most"]),

@@ -56,11 +56,13 @@ fn type_probabilities(logits: &[f32], mask: [bool; 5]) -> [f64; 5] {
 /// logits itself; choosing among the environment's valid types here keeps a model
 /// that does not from taking an action the environment would refuse.
 fn most_probable(logits: &[f32], mask: [bool; 5]) -> usize {
-    (0..5).filter(|&t| mask[t]).fold(None, |best: Option<usize>, t| match best {
-        Some(b) if logits[b] >= logits[t] => Some(b),
-        _ => Some(t),
-    })
-    .unwrap_or(ACTION_TYPES.len() - 1)
+    (0..5)
+        .filter(|&t| mask[t])
+        .fold(None, |best: Option<usize>, t| match best {
+            Some(b) if logits[b] >= logits[t] => Some(b),
+            _ => Some(t),
+        })
+        .unwrap_or(ACTION_TYPES.len() - 1)
 }
 
 /// Runs `1 + samples` rollouts of `policy` in environments of `spec`. Candidates come
@@ -69,7 +71,12 @@ fn most_probable(logits: &[f32], mask: [bool; 5]) -> usize {
 /// # Errors
 /// When the policy's observation sizes differ from the environment's (the policy
 /// file named), or when it fails to run.
-pub fn rollouts(policy: &mut Policy, spec: &Arc<EnvSpec>, samples: usize, seed: u64) -> Result<(Vec<Candidate>, RolloutStats), Error> {
+pub fn rollouts(
+    policy: &mut Policy,
+    spec: &Arc<EnvSpec>,
+    samples: usize,
+    seed: u64,
+) -> Result<(Vec<Candidate>, RolloutStats), Error> {
     let sizes = spec.observation_sizes();
     let lengths = policy.row_lengths();
     if sizes != lengths {

@@ -224,7 +224,10 @@ impl Policy {
             check_outlet(side, name, outlet.dtype(), dims)?;
         }
         if inputs.len() != 4 {
-            return Err(format!("the graph has {} inputs; a riskrl policy has exactly grids, tcp, actions and mask", inputs.len()));
+            return Err(format!(
+                "the graph has {} inputs; a riskrl policy has exactly grids, tcp, actions and mask",
+                inputs.len()
+            ));
         }
         Ok(())
     }
@@ -235,7 +238,14 @@ impl Policy {
     /// # Errors
     /// `Error::Input` naming the policy file when the run fails or returns outputs of
     /// other sizes than its metadata promise.
-    pub fn run(&mut self, batch: usize, grids: &[f32], tcp: &[f32], actions: &[f32], mask: &[f32]) -> Result<PolicyHeads, Error> {
+    pub fn run(
+        &mut self,
+        batch: usize,
+        grids: &[f32],
+        tcp: &[f32],
+        actions: &[f32],
+        mask: &[f32],
+    ) -> Result<PolicyHeads, Error> {
         let m = &self.metadata;
         let (t, h, w, k, p) = (m.env.frames, m.env.rows, m.env.cols, m.action_types.len(), m.params);
         let path = self.path.clone();
@@ -247,7 +257,8 @@ impl Policy {
             INPUT_ACTIONS => TensorRef::from_array_view(([batch, m.max_actions, m.action_token], actions)).map_err(|e| Error::Runtime(ort_error(e)))?,
             INPUT_MASK => TensorRef::from_array_view(([batch, k], mask)).map_err(|e| Error::Runtime(ort_error(e)))?,
         ];
-        let outputs = self.session.run(inputs).map_err(|e| refuse(format!("the policy failed to run: {}", ort_error(e))))?;
+        let outputs =
+            self.session.run(inputs).map_err(|e| refuse(format!("the policy failed to run: {}", ort_error(e))))?;
         let take = |name: &str, len: usize| -> Result<Vec<f32>, Error> {
             let value = outputs.get(name).ok_or_else(|| refuse(format!("the policy returned no `{name}`")))?;
             let (_, data) = value
@@ -257,7 +268,9 @@ impl Policy {
                 return Err(refuse(format!("output `{name}` has {} values; its metadata promise {len}", data.len())));
             }
             if data.iter().any(|v| !v.is_finite()) {
-                return Err(refuse(format!("output `{name}` holds values that are not finite numbers: the policy is broken")));
+                return Err(refuse(format!(
+                    "output `{name}` holds values that are not finite numbers: the policy is broken"
+                )));
             }
             Ok(data.to_vec())
         };
@@ -279,17 +292,15 @@ fn check_outlet(side: &str, name: &str, dtype: &ValueType, dims: &[Option<usize>
     if *ty != ort::value::TensorElementType::Float32 {
         return Err(format!("{side} `{name}` holds {ty}, not 32-bit floats"));
     }
-    let shown = |d: &[i64]| d.iter().map(|v| if *v < 0 { "?".to_string() } else { v.to_string() }).collect::<Vec<_>>().join(" × ");
+    let shown = |d: &[i64]| {
+        d.iter().map(|v| if *v < 0 { "?".to_string() } else { v.to_string() }).collect::<Vec<_>>().join(" × ")
+    };
     let expected: Vec<i64> = dims.iter().map(|d| d.map_or(-1, |v| v as i64)).collect();
     // A symbolic dimension (-1) in the file fits any size; a fixed one must be ours.
     let fits = shape.len() == dims.len()
         && shape.iter().zip(dims).all(|(got, want)| *got < 0 || want.is_none_or(|w| *got == w as i64));
     if !fits {
-        return Err(format!(
-            "{side} `{name}` is declared {}, its metadata say {}",
-            shown(shape),
-            shown(&expected)
-        ));
+        return Err(format!("{side} `{name}` is declared {}, its metadata say {}", shown(shape), shown(&expected)));
     }
     Ok(())
 }
@@ -300,8 +311,9 @@ fn read_metadata(bytes: &[u8]) -> Result<PolicyMetadata, (&'static str, String)>
     if bytes.is_empty() {
         return Err(("", "is empty; give a policy file written by `riskrl train` or `riskrl export`".into()));
     }
-    let model = ModelProto::decode(bytes)
-        .map_err(|_| ("", "is not an ONNX model (it does not decode as one); give a policy file written by riskrl".into()))?;
+    let model = ModelProto::decode(bytes).map_err(|_| {
+        ("", "is not an ONNX model (it does not decode as one); give a policy file written by riskrl".into())
+    })?;
     if model.graph.is_none() {
         return Err(("", "is not an ONNX model (it holds no graph); give a policy file written by riskrl".into()));
     }
