@@ -618,3 +618,41 @@ pub fn measures_file_text(measures: &[Measure], cell: &Cell, accepted: bool, pro
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidate(fence_x: f64, episode_return: f64, success: bool) -> Candidate {
+        let fence = PhysicalBarrier { points: vec![[fence_x, 0.0], [fence_x, 1.0]] };
+        Candidate {
+            actions: Vec::new(),
+            measures: vec![Measure::PhysicalBarrier(fence)],
+            episode_return,
+            success,
+            shortfall: usize::from(!success),
+        }
+    }
+
+    #[test]
+    fn rollouts_rank_successes_first_by_return_and_count_the_same_measures_once() {
+        let ranked = rank_rollouts(vec![
+            candidate(0.0, 2.0, false),
+            candidate(1.0, 0.5, true),
+            candidate(2.0, 0.9, true),
+            candidate(1.0, 0.4, true),
+            candidate(3.0, 0.9, true),
+        ]);
+        let order: Vec<(f64, f64)> = ranked
+            .iter()
+            .map(|(c, verdict)| {
+                assert!(verdict.is_none(), "nothing is verified yet");
+                let Measure::PhysicalBarrier(b) = &c.measures[0] else { unreachable!() };
+                (b.points[0][0], c.episode_return)
+            })
+            .collect();
+        // On a tie of return the earlier rollout stays ahead; the second fence at 1.0
+        // (the poorer episode) is dropped.
+        assert_eq!(order, [(2.0, 0.9), (3.0, 0.9), (1.0, 0.5), (0.0, 2.0)]);
+    }
+}

@@ -216,16 +216,26 @@ fn a_missing_runtime_is_exit_3_with_the_install_hint() {
     let cell = s(&example("workspace-sharing"));
     let model = s(&shipped_model());
     let dir = common::scratch_dir("propose-model-runtime");
-    let not_a_library = dir.join("libonnxruntime.so.1.31.1");
+    let not_a_library = s(&dir.join("libonnxruntime.so.1.31.1"));
     std::fs::write(&not_a_library, b"not a shared library").unwrap();
     let missing = s(&dir.join("nowhere/libonnxruntime.so.1.31.1"));
-    for lib in [missing, s(&not_a_library)] {
-        let (code, stdout, stderr, _) =
-            run(&["propose", &cell, "--model", &model], &[("RISKRL_ONNXRUNTIME", &lib)], HANG_LIMIT);
-        assert_eq!(code, Some(3), "{lib}: {stderr}");
+    // An empty cache: the search goes on beside the executable and in the system folders,
+    // which hold no ONNX Runtime 1.31 on a machine set up by the README.
+    let empty_cache = s(&dir.join("empty-cache"));
+    let cases: Vec<(Vec<(&str, &str)>, Vec<&str>)> = vec![
+        (vec![("RISKRL_ONNXRUNTIME", &missing)], vec!["RISKRL_ONNXRUNTIME", &missing]),
+        (vec![("RISKRL_ONNXRUNTIME", &not_a_library)], vec!["RISKRL_ONNXRUNTIME", &not_a_library]),
+        (
+            vec![("XDG_CACHE_HOME", &empty_cache), ("LD_LIBRARY_PATH", ""), ("RISKRL_ONNXRUNTIME", "")],
+            vec!["was not found", &empty_cache],
+        ),
+    ];
+    for (env, expect) in &cases {
+        let (code, stdout, stderr, _) = run(&["propose", &cell, "--model", &model], env, HANG_LIMIT);
+        assert_eq!(code, Some(3), "{env:?}: {stderr}");
         assert!(stdout.is_empty(), "{stdout}");
         assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-        for part in ["RISKRL_ONNXRUNTIME", lib.as_str(), "scripts/setup-ort.sh"] {
+        for part in expect.iter().chain(&["scripts/setup-ort.sh"]) {
             assert!(stderr.contains(part), "`{part}` not in {stderr}");
         }
     }

@@ -67,14 +67,20 @@ const INTRA_OP_THREADS: usize = 1;
 /// The process's ONNX Runtime, loaded once; the error text when it could not be.
 static RUNTIME: OnceLock<Result<Environment, String>> = OnceLock::new();
 
+/// `${XDG_CACHE_HOME:-$HOME/.cache}/riskrl/onnxruntime`, where the set-up script puts
+/// the library.
+fn cache_dir() -> Option<PathBuf> {
+    let cache = match std::env::var_os("XDG_CACHE_HOME").filter(|v| !v.is_empty()) {
+        Some(c) => PathBuf::from(c),
+        None => PathBuf::from(std::env::var_os("HOME").filter(|v| !v.is_empty())?).join(".cache"),
+    };
+    Some(cache.join("riskrl/onnxruntime"))
+}
+
 /// Where the runtime may be, in search order (see the module comment).
 fn library_candidates() -> Vec<PathBuf> {
+    let mut paths: Vec<PathBuf> = cache_dir().into_iter().map(|c| c.join(LIBRARY_FILE)).collect();
     let mut dirs: Vec<PathBuf> = Vec::new();
-    let cache = match std::env::var_os("XDG_CACHE_HOME").filter(|v| !v.is_empty()) {
-        Some(c) => Some(PathBuf::from(c)),
-        None => std::env::var_os("HOME").filter(|v| !v.is_empty()).map(|h| PathBuf::from(h).join(".cache")),
-    };
-    let mut paths: Vec<PathBuf> = cache.into_iter().map(|c| c.join("riskrl/onnxruntime").join(LIBRARY_FILE)).collect();
     if let Some(exe_dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
         dirs.push(exe_dir);
     }
@@ -116,9 +122,10 @@ fn load_runtime() -> Result<Environment, String> {
             }
         }
     }
+    let cache = cache_dir().map(|d| format!("{}, ", d.display())).unwrap_or_default();
     Err(format!(
-        "ONNX Runtime {ORT_VERSION} was not found in ~/.cache/riskrl/onnxruntime, beside riskrl or in the system \
-         library folders{}; {INSTALL_HINT}",
+        "ONNX Runtime {ORT_VERSION} was not found in {cache}beside riskrl or in the system library folders{}; \
+         {INSTALL_HINT}",
         failed.unwrap_or_default()
     ))
 }
