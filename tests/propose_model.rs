@@ -52,12 +52,14 @@ fn with_property(model: &ModelProto, key: &str, value: &str) -> ModelProto {
     m
 }
 
-/// A workspace-sharing cell under another name (or with another comment: the same
-/// name, another file digest), written where its robot path still resolves.
-fn variant_of_workspace_sharing(dir: &Path, file: &str, edit: impl Fn(String) -> String) -> String {
-    let robots = common::examples().join("robots");
-    let text = std::fs::read_to_string(example("workspace-sharing")).unwrap();
-    let text = text.replace("../robots/", &format!("{}/", robots.display()));
+/// A copy of an example cell, edited, written where its robot and trajectory paths
+/// still resolve.
+fn variant_of(example_name: &str, dir: &Path, file: &str, edit: impl Fn(String) -> String) -> String {
+    let folder = common::examples().join(example_name);
+    let text = std::fs::read_to_string(folder.join("cell.yaml")).unwrap();
+    let text = text
+        .replace("../robots/", &format!("{}/", common::examples().join("robots").display()))
+        .replace("csv: trajectory.csv", &format!("csv: {}", folder.join("trajectory.csv").display()));
     let path = dir.join(file);
     std::fs::write(&path, edit(text)).unwrap();
     s(&path)
@@ -123,13 +125,32 @@ fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
 }
 
 #[test]
+fn eval_takes_the_policy() {
+    let dir = common::scratch_dir("propose-model-eval");
+    let cells = dir.join("cells");
+    std::fs::create_dir_all(&cells).unwrap();
+    for name in ["workspace-sharing", "direct-collaboration"] {
+        variant_of(name, &cells, &format!("{name}.yaml"), |t| t);
+    }
+    let model = s(&shipped_model());
+    let (code, stdout, stderr, _) =
+        run(&["eval", &s(&cells), "--model", &model, "--format", "json"], &[], PROPOSE_LIMIT);
+    assert!(matches!(code, Some(0 | 1)), "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("eval JSON");
+    assert_eq!(json["summary"]["cells"], 2);
+    assert!(json["summary"]["model"].as_str().unwrap().ends_with("policy.onnx"));
+    assert!(json["summary"].get("budget_s").is_none(), "the policy has no budget");
+    assert_eq!(json["cells"][0]["assessments"], 17, "the deterministic rollout and 16 samples");
+}
+
+#[test]
 fn a_cell_the_policy_was_not_trained_on_gets_a_warning() {
     let dir = common::scratch_dir("propose-model-untrained");
     let model = s(&shipped_model());
-    let renamed = variant_of_workspace_sharing(&dir, "renamed.yaml", |t| {
+    let renamed = variant_of("workspace-sharing", &dir, "renamed.yaml", |t| {
         t.replace("name: workspace-sharing", "name: workspace-sharing-copy")
     });
-    let edited = variant_of_workspace_sharing(&dir, "edited.yaml", |t| t + "\n# edited after training\n");
+    let edited = variant_of("workspace-sharing", &dir, "edited.yaml", |t| t + "\n# edited after training\n");
     for (cell, says) in [(&renamed, "was not trained on this cell"), (&edited, "another version of this cell")] {
         let (code, stdout, stderr, _) =
             run(&["propose", cell, "--model", &model, "--format", "md"], &[], PROPOSE_LIMIT);
