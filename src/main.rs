@@ -320,9 +320,8 @@ fn default_model() -> Result<PathBuf, Error> {
         usage_error(
             "--model",
             format!(
-                "no policy file given and none found at {DEFAULT_MODEL} beside riskrl, in the current folder or in \
-                 the checkout riskrl was built from; give one with --model FILE, train one with `riskrl train`, or \
-                 propose by search with `--search cem`"
+                "no --model given and no {DEFAULT_MODEL} beside riskrl, in the current folder or in the checkout it \
+                 was built from; give --model FILE, train one with `riskrl train`, or use `--search cem`"
             ),
         )
     })

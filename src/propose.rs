@@ -160,7 +160,8 @@ pub enum ProposerInfo {
     Policy {
         model: ModelInfo,
         rollouts: RolloutInfo,
-        /// Said when the cell is not one the policy was trained on.
+        /// Said when the cell is not one the policy was trained on (also among the
+        /// report's notes).
         warning: Option<String>,
     },
 }
@@ -320,7 +321,7 @@ impl Proposal {
                 });
                 lines
             }
-            ProposerInfo::Policy { model, rollouts: r, warning } => {
+            ProposerInfo::Policy { model, rollouts: r, .. } => {
                 let trained_on: Vec<String> = model.trained_on.iter().map(|n| crate::text::quote(n)).collect();
                 let mut lines = vec![format!(
                     "Proposer: policy {} (trained on {}, {}, seed {}), {} rollouts (seed {}), inference {:.1} ms ({:.2} ms per step over {}).",
@@ -343,7 +344,6 @@ impl Proposal {
                     ),
                     None => none_accepted(r.verified, r.reward),
                 });
-                lines.extend(warning.iter().map(|w| format!("WARNING: {w}")));
                 lines
             }
         }
@@ -503,9 +503,7 @@ fn propose_by_policy(path: &Path, config: &PolicyConfig, start: Instant) -> Resu
 /// measures only the better is kept (verifying it twice would tell nothing new).
 fn rank_rollouts(mut candidates: Vec<Candidate>) -> Vec<(Candidate, Option<bool>)> {
     // A stable sort: on a tie the deterministic rollout (the first) stays ahead.
-    candidates.sort_by(|a, b| {
-        (b.success, b.episode_return).partial_cmp(&(a.success, a.episode_return)).unwrap_or(std::cmp::Ordering::Equal)
-    });
+    candidates.sort_by(|a, b| b.success.cmp(&a.success).then(b.episode_return.total_cmp(&a.episode_return)));
     let mut ranked: Vec<(Candidate, Option<bool>)> = Vec::with_capacity(candidates.len());
     for c in candidates {
         if !ranked.iter().any(|(r, _)| r.measures == c.measures) {

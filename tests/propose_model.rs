@@ -229,6 +229,9 @@ fn mistaken_model_files_are_refused_in_one_line() {
             slowest = (took, what);
         }
     }
+    let (code, _, stderr, _) = run(&["propose", &cell, "--model", &shipped_path, "--samples", "65"], &[], HANG_LIMIT);
+    assert_eq!((code, stderr.trim_end().lines().count()), (Some(2), 1), "{stderr}");
+    assert!(stderr.contains("--samples") && stderr.contains("at most 64"), "{stderr}");
     eprintln!("slowest refusal: {} in {:?}", slowest.1, slowest.0);
 }
 

@@ -19,8 +19,9 @@ use crate::learn::risk_env::action;
 use crate::rng::SplitMix64;
 use crate::search::cem::{Candidate, normal, sample_type, shortfall};
 
-/// Most sampled rollouts: each keeps an environment and an observation row.
-pub const MAX_SAMPLES: usize = 256;
+/// Most sampled rollouts: each keeps an environment and an observation row (up to
+/// 4 MB of grids at the largest policy resolution accepted).
+pub const MAX_SAMPLES: usize = 64;
 
 /// What the rollouts cost.
 #[derive(Debug, Clone, Copy, Serialize)]
