@@ -322,11 +322,15 @@ impl Proposal {
                 lines
             }
             ProposerInfo::Policy { model, rollouts: r, .. } => {
-                let trained_on: Vec<String> = model.trained_on.iter().map(|n| crate::text::quote(n)).collect();
+                let trained_on = if model.trained_on.is_empty() {
+                    "no recorded cell".to_string()
+                } else {
+                    model.trained_on.iter().map(|n| crate::text::quote(n)).collect::<Vec<_>>().join(", ")
+                };
                 let mut lines = vec![format!(
                     "Proposer: policy {} (trained on {}, {}, seed {}), {} rollouts (seed {}), inference {:.1} ms ({:.2} ms per step over {}).",
                     model.path,
-                    trained_on.join(", "),
+                    trained_on,
                     crate::text::count(model.training_steps as usize, "step", "steps"),
                     model.training_seed,
                     r.stats.rollouts,

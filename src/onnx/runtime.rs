@@ -61,7 +61,8 @@ pub const MAX_GRID_VALUES: usize = 1 << 20;
 const MIN_FRAMES: usize = 2;
 const MAX_SURFACE_POINTS: usize = 100_000;
 /// ONNX Runtime threads inside one operator: the batches of `propose` (17 rows by
-/// default) are too small to gain from more, and the environments step on the others.
+/// default) are too small to gain from more. Measured on 2 shared cores with the
+/// development policy (K = 16): 10–17 ms per step with one thread, 14–21 ms with two.
 const INTRA_OP_THREADS: usize = 1;
 
 /// The process's ONNX Runtime, loaded once; the error text when it could not be.
