@@ -246,7 +246,9 @@ fn a_missing_runtime_is_exit_3_with_the_install_hint() {
     // An empty cache: the search goes on beside the executable and in the system folders,
     // which hold no ONNX Runtime 1.31 on a machine set up by the README.
     let empty_cache = s(&dir.join("empty-cache"));
-    let cases: Vec<(Vec<(&str, &str)>, Vec<&str>)> = vec![
+    // (environment of the child, what its one line must say)
+    type Case<'a> = (Vec<(&'a str, &'a str)>, Vec<&'a str>);
+    let cases: Vec<Case> = vec![
         (vec![("RISKRL_ONNXRUNTIME", &missing)], vec!["RISKRL_ONNXRUNTIME", &missing]),
         (vec![("RISKRL_ONNXRUNTIME", &not_a_library)], vec!["RISKRL_ONNXRUNTIME", &not_a_library]),
         (
