@@ -286,14 +286,6 @@ mod tests {
         }
     }
 
-    /// The ONNX Runtime the set-up installs (scripts/setup-ort.sh).
-    fn ort_library() -> std::path::PathBuf {
-        let cache = std::env::var_os("XDG_CACHE_HOME")
-            .map(std::path::PathBuf::from)
-            .unwrap_or_else(|| std::path::PathBuf::from(std::env::var_os("HOME").expect("HOME")).join(".cache"));
-        cache.join("riskrl/onnxruntime/libonnxruntime.so.1.31.1")
-    }
-
     /// A network whose every weight is random (biases and norms included), so that
     /// an exporter that drops or transposes any of them is caught.
     fn random_policy(dims: ObsDims, config: PolicyConfig) -> (nn::VarStore, RiskPolicy) {
@@ -308,55 +300,47 @@ mod tests {
         (vs, net)
     }
 
+    /// The export read back as `propose` reads it (`onnx::runtime::Policy`, through
+    /// ONNX Runtime) gives the tch forward pass, masked, within 1e-4.
     #[test]
     fn onnx_runtime_gives_the_tch_forward_pass_within_1e_4() {
         tch::manual_seed(7);
         let d = dims();
-        let env = ort::init_from(ort_library()).expect("ONNX Runtime (run scripts/setup-ort.sh)").build().expect("env");
+        let path = std::env::temp_dir().join(format!("riskrl-parity-{}.onnx", std::process::id()));
         for encoder in [FrameEncoder::Patches { patch: 4 }, FrameEncoder::Strided] {
             let config = PolicyConfig { encoder, d_model: 32, heads: 4, ffn: 48, ..Default::default() };
             let (vs, net) = random_policy(d, config);
             let training = TrainingSummary { cells: vec![], steps: 0, seed: 7, envs: 1, wall_s: 0.0 };
             let env_config = crate::env::EnvConfig { frames: d.frames, rows: d.rows, cols: d.cols, surface_points: 50 };
-            let bytes = crate::onnx::graph::encode(&policy_model(&vs, &d, &config, &metadata(&d, env_config, training)));
-            let mut session =
-                ort::session::Session::builder(&env).unwrap().commit_from_memory(&bytes).expect("ONNX Runtime loads the export");
+            let model = policy_model(&vs, &d, &config, &metadata(&d, env_config, training));
+            std::fs::write(&path, crate::onnx::graph::encode(&model)).unwrap();
+            let mut policy = crate::onnx::runtime::Policy::load(&path).expect("the export loads (scripts/setup-ort.sh)");
             for batch in [1usize, 4] {
-                // Grids of levels k/5, TCP rows and action tokens with some padding rows.
-                let grid_len = d.grid_len() / d.frames * d.frames;
-                let grids = (Tensor::randint(6, [batch as i64, grid_len as i64], (Kind::Float, tch::Device::Cpu)) / 5.0)
-                    .to_kind(Kind::Float);
-                let tcp = Tensor::randn([batch as i64, (d.frames * d.tcp_width) as i64], (Kind::Float, tch::Device::Cpu));
-                let actions = Tensor::randn([batch as i64, d.max_actions as i64, d.action_token as i64], (Kind::Float, tch::Device::Cpu));
+                let b = batch as i64;
+                let cpu = (Kind::Float, tch::Device::Cpu);
+                // Grids of levels k/5, TCP rows, and action tokens of which the last are padding.
+                let grids = Tensor::randint(6, [b, d.grid_len() as i64], cpu) / 5.0;
+                let tcp = Tensor::randn([b, (d.frames * d.tcp_width) as i64], cpu);
+                let actions = Tensor::randn([b, d.max_actions as i64, d.action_token as i64], cpu);
                 let _ = actions.narrow(1, 2, d.max_actions as i64 - 2).zero_();
-                let mask = Tensor::from_slice(&[1f32, 0.0, 1.0, 1.0, 0.0]).view([1, 5]).repeat([batch as i64, 1]);
-                let obs = Tensor::cat(&[&grids, &tcp, &actions.view([batch as i64, -1])], 1);
-                let heads = net.forward(&obs);
+                let mask = Tensor::from_slice(&[1f32, 0.0, 1.0, 1.0, 0.0]).view([1, 5]).repeat([b, 1]);
+                let heads = net.forward(&Tensor::cat(&[&grids, &tcp, &actions.view([b, -1])], 1));
                 let logits = heads.logits.masked_fill(&mask.eq(0.0), MASKED_LOGIT as f64);
-                let v = |t: &Tensor| Vec::<f32>::try_from(t.flatten(0, -1).contiguous()).unwrap();
-                let (gv, tv, av, mv) = (v(&grids), v(&tcp), v(&actions), v(&mask));
-                let (t, c, h, w) = (d.frames, d.channels, d.rows, d.cols);
-                let inputs = ort::inputs![
-                    INPUT_GRIDS => ort::value::TensorRef::from_array_view(([batch, t, c, h, w], &*gv)).unwrap(),
-                    INPUT_TCP => ort::value::TensorRef::from_array_view(([batch, t, d.tcp_width], &*tv)).unwrap(),
-                    INPUT_ACTIONS => ort::value::TensorRef::from_array_view(([batch, d.max_actions, d.action_token], &*av)).unwrap(),
-                    INPUT_MASK => ort::value::TensorRef::from_array_view(([batch, 5], &*mv)).unwrap(),
-                ];
-                let outputs = session.run(inputs).expect("run");
-                let compare = |name: &str, expected: &Tensor| {
-                    let (shape, got) = outputs[name].try_extract_tensor::<f32>().unwrap();
-                    let want = v(expected);
-                    let dims: Vec<i64> = shape.iter().copied().collect();
-                    assert_eq!(dims, expected.size(), "{name} shape");
+                let v = |t: &Tensor| Vec::<f32>::try_from(t.to_kind(Kind::Float).flatten(0, -1).contiguous()).unwrap();
+                let got = policy.run(batch, &v(&grids), &v(&tcp), &v(&actions), &v(&mask)).unwrap();
+                for (name, got, want) in [
+                    (OUTPUT_TYPE_LOGITS, &got.type_logits, v(&logits)),
+                    (OUTPUT_PARAM_MEAN, &got.param_mean, v(&heads.param_mean)),
+                    (OUTPUT_PARAM_LOG_STD, &got.param_log_std, v(&heads.param_log_std)),
+                    (OUTPUT_VALUE, &got.value, v(&heads.value)),
+                ] {
+                    assert_eq!(got.len(), want.len(), "{name}");
                     let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
                     assert!(worst <= 1e-4, "{name}: max |ONNX − tch| = {worst} ({encoder:?}, batch {batch})");
-                };
-                compare(OUTPUT_TYPE_LOGITS, &logits);
-                compare(OUTPUT_PARAM_MEAN, &heads.param_mean);
-                compare(OUTPUT_PARAM_LOG_STD, &heads.param_log_std);
-                compare(OUTPUT_VALUE, &heads.value);
+                }
             }
         }
+        std::fs::remove_file(&path).unwrap();
     }
 }
 
