@@ -350,9 +350,9 @@ pub fn render_table(r: &Report) -> String {
         vec![
             format!("{} (acceptable up to {})", s.max_risk, s.acceptable_level),
             format!("{} ({} unacceptable)", s.hazards, s.unacceptable),
-            format!("{:.1} % of the free floor", s.haa_fraction * 100.0),
-            format!("{:.3} s ({} %)", s.cycle_time, signed(s.cycle_time_increase * 100.0, 1)),
-            format!("{:.3} m³·s", s.tcp_volume_time),
+            format!("{} % of the free floor", crate::text::fixed(s.haa_fraction * 100.0, 1)),
+            format!("{} s ({} %)", crate::text::fixed(s.cycle_time, 3), signed(s.cycle_time_increase * 100.0, 1)),
+            format!("{} m³·s", crate::text::fixed(s.tcp_volume_time, 3)),
             if s.accepted { "ACCEPTED".to_string() } else { "NOT ACCEPTED".to_string() },
         ]
     };

@@ -122,6 +122,8 @@ fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
     };
     assert_eq!(measures(&a.1), measures(&b.1), "{}\n{}", a.1, b.1);
     assert!(a.1.contains("Proposer: policy") && a.1.contains("5 rollouts"), "{}", a.1);
+    // Zero figures (the zone volume-time before any measure) print without a sign.
+    assert!(!a.1.contains("-0.0"), "{}", a.1);
 }
 
 #[test]
