@@ -221,12 +221,7 @@ fn mistaken_model_files_are_refused_in_one_line() {
     let mut slowest = (Duration::ZERO, "");
     for (what, cell, model, expect) in &cases {
         let (code, stdout, stderr, took) = run(&["propose", cell, "--model", model], &[], HANG_LIMIT);
-        assert_eq!(code, Some(2), "{what}: {stderr}");
-        assert!(stdout.is_empty(), "{what}: stdout {stdout}");
-        assert_eq!(stderr.trim_end().lines().count(), 1, "{what}: {stderr}");
-        for e in *expect {
-            assert!(stderr.contains(e), "{what}: `{e}` not in {stderr}");
-        }
+        common::assert_refused(what, code, &stdout, &stderr, expect);
         if took > slowest.0 {
             slowest = (took, what);
         }

@@ -129,3 +129,14 @@ pub fn run_bounded_with_env<S: AsRef<std::ffi::OsStr>>(
     let stderr = String::from_utf8_lossy(&err.join().unwrap()).into_owned();
     (code, stdout, stderr, elapsed)
 }
+
+/// A refusal as every table of bad input expects it: exit 2, nothing on stdout, one
+/// line on stderr holding each of `expect`.
+pub fn assert_refused(what: &str, code: Option<i32>, stdout: &str, stderr: &str, expect: &[&str]) {
+    assert_eq!(code, Some(2), "{what}: {stderr}");
+    assert!(stdout.is_empty(), "{what}: stdout {stdout}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{what}: {stderr}");
+    for e in expect {
+        assert!(stderr.contains(e), "{what}: `{e}` not in {stderr}");
+    }
+}
