@@ -17,13 +17,30 @@ if [[ -s "$DIR/$LIB" ]]; then
     exit 0
 fi
 
+if ! "$PYTHON" -m pip --version >/dev/null 2>&1; then
+    echo "setup-ort: $PYTHON with pip is needed to download the onnxruntime wheel from PyPI (Debian: apt-get install python3-pip), or set PYTHON" >&2
+    exit 1
+fi
+
+mkdir -p "$DIR"
+# One installer at a time (CI and a developer's test run may start together); the
+# second finds the library in place once the first is done.
+exec 9>"$DIR/.install.lock"
+flock 9
+if [[ -s "$DIR/$LIB" ]]; then
+    echo "ONNX Runtime $ORT_VERSION already in $DIR" >&2
+    exit 0
+fi
+
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 echo "downloading onnxruntime==$ORT_VERSION from PyPI (about 24 MB)" >&2
+# The wheel of one fixed Python and platform, whatever Python runs pip: the shared
+# library inside is the same in every cp3XX wheel of a release.
 "$PYTHON" -m pip download --quiet --no-input --no-deps --only-binary=:all: \
+    --python-version 3.11 --implementation cp --abi cp311 --platform manylinux_2_28_x86_64 \
     "onnxruntime==$ORT_VERSION" -d "$tmp" >&2
 
-mkdir -p "$DIR"
 # Each file is written as NAME.part beside its place, then renamed: an interrupted run
 # never leaves a half-written library where riskrl would load it.
 "$PYTHON" - "$tmp" "$DIR" "$LIB" <<'EOF'

@@ -224,6 +224,8 @@ pub struct ProposalJson<'a> {
     pub hazards: &'a [HazardEntry],
     pub measures: &'a [MeasureEntry],
     pub checks: &'a [Check],
+    /// Sentences the reader needs (as in `assess`), the proposer's warnings included.
+    pub notes: &'a [String],
     #[serde(skip_serializing_if = "Option::is_none")]
     pub search: Option<&'a SearchInfo>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -259,6 +261,7 @@ impl Proposal {
             hazards: &self.report.hazards,
             measures: &self.report.measures,
             checks: &self.report.checks,
+            notes: &self.report.notes,
             search: self.proposer.search(),
             model,
             rollouts,
@@ -456,14 +459,16 @@ fn propose_by_policy(path: &Path, config: &PolicyConfig, start: Instant) -> Resu
             format!("{why}; it cannot read the cell {}", crate::text::shown_path(path)),
         )));
     }
-    let digest = cell_digest(path).map_err(|e| InputError::new(path, "", e))?;
+    let digest = cell_digest(&assessed.cell).map_err(|e| InputError::new(path, "", e))?;
     let m = &policy.metadata;
-    let trained = m.trained_cell(&assessed.cell.file.name);
-    let trained_on_this_cell = trained.is_some_and(|c| c.sha256 == digest);
+    let trained = m.trained_on(&assessed.cell.file.name, &digest);
+    let trained_on_this_cell = trained == Some(true);
     let model_shown = crate::text::shown_path(&config.model);
     let warning = (!trained_on_this_cell).then(|| {
         let which = match trained {
-            Some(_) => "was trained on another version of this cell (the cell file's SHA-256 differs)",
+            Some(_) => {
+                "was trained on another version of this cell (the SHA-256 of its cell file, URDF and trajectory differs)"
+            }
             None => "was not trained on this cell",
         };
         format!(
@@ -556,10 +561,40 @@ fn verify_ranked<'a>(
     }
     let fallback = ranked.first().map(|(c, _)| c);
     let candidate = chosen.or(fallback);
-    let measures = candidate.map(|c| file_form(&c.measures, &assessed.cell)).unwrap_or_default();
-    let (applied, report) = assessed.verify(&measures);
+    // A chosen candidate's measures are all valid (`accepts` checked them). The
+    // fallback's may hold one that rounding made invalid: it is left out, so that the
+    // report is of exactly the file that `verify` will read.
+    let mut measures = candidate.map(|c| file_form(&c.measures, &assessed.cell)).unwrap_or_default();
+    measures.retain(|m| validate_measure(m, &assessed.cell).is_ok());
+    let left_out = if chosen.is_some() { leave_out_unneeded(assessed, &mut measures) } else { 0 };
+    let (applied, mut report) = assessed.verify(&measures);
+    if left_out > 0 {
+        report.notes.push(format!(
+            "The proposer's candidate had {} more: each was left out because the cell is accepted without it \
+             (checked one by one at the cell's own resolution). Removing a measure never lengthens the cycle \
+             or closes floor.",
+            crate::text::count(left_out, "measure", "measures")
+        ));
+    }
     verified += usize::from(chosen.is_none() && fallback.is_some_and(|c| !c.success));
     Verified { candidate, measures, applied, report, verified }
+}
+
+/// Drops, one by one from the last, every measure of an accepted set without which the
+/// cell is still accepted: the reward does not price a measure that changes nothing
+/// (a fence along the grid's edge, a second fence behind a first), and a proposal
+/// should not ask anyone to build one. Returns how many were dropped.
+fn leave_out_unneeded(assessed: &AssessedCell, measures: &mut Vec<Measure>) -> usize {
+    let mut dropped = 0;
+    for i in (0..measures.len()).rev() {
+        let mut without = measures.clone();
+        without.remove(i);
+        if assessed.accepts(&without) {
+            *measures = without;
+            dropped += 1;
+        }
+    }
+    dropped
 }
 
 impl Verified<'_> {

@@ -99,6 +99,14 @@ fn policy_proposal_passes_fresh_verify(name: &str) {
     assert!(picture.contains("with the proposed measures"));
     let (code, stdout, stderr, _) = run(&["verify", &cell, "--measures", &out], &[], PROPOSE_LIMIT);
     assert_eq!(code, Some(0), "{name}: fresh verify refused the written measures\n{stderr}\n{stdout}");
+    // Every measure written is needed: without any one of them the cell is not accepted.
+    let assessed = riskrl::propose::AssessedCell::load(&example(name)).unwrap();
+    let measures = riskrl::measures::load_measures(Path::new(&out), &assessed.cell).unwrap();
+    for i in 0..measures.len() {
+        let mut without = measures.clone();
+        without.remove(i);
+        assert!(!assessed.verify(&without).1.summary.accepted, "{name}: measure {i} of {out} is not needed");
+    }
 }
 
 #[test]
@@ -201,6 +209,10 @@ fn mistaken_model_files_are_refused_in_one_line() {
         node.input.iter_mut().filter(|i| *i == "grids").for_each(|i| *i = "grid".into());
     }
     let renamed = write_model(&dir, "renamed.onnx", &renamed);
+    let mut wild = shipped.clone();
+    let log_std = wild.graph.as_mut().unwrap().initializer.iter_mut().find(|t| t.name == "log_std").unwrap();
+    log_std.raw_data = log_std.raw_data.chunks(4).flat_map(|_| 30f32.to_le_bytes()).collect();
+    let wild = write_model(&dir, "wild.onnx", &wild);
     let tiny = s(&example("tiny-aisle"));
     let (empty, random, huge, shipped_path) = (s(&empty), s(&random), s(&huge), s(&shipped_model()));
     let actions_expected = ["actions.onnx", "`actions`", more_actions.as_str()];
@@ -216,6 +228,7 @@ fn mistaken_model_files_are_refused_in_one_line() {
         ("a resolution nobody can run", &cell, &huge_grid, &["huge-grid.onnx", "100000000 frames", "over the limit"]),
         ("broken training metadata", &cell, &bad_training, &["training.onnx", "riskrl.training"]),
         ("an input of another name", &cell, &renamed, &["renamed.onnx", "no input `grids`", "grid"]),
+        ("a standard deviation of e^30", &cell, &wild, &["wild.onnx", "param_log_std", "broken"]),
         ("a cell of fewer actions", &tiny, &shipped_path, &["policy.onnx", "max_actions", "tiny-aisle"]),
     ];
     let mut slowest = (Duration::ZERO, "");

@@ -56,6 +56,13 @@ fn training_smoke_checkpoint_round_trip_and_resume() {
     assert_eq!(f64::try_from((&a.logits - &b.logits).abs().max()).unwrap(), 0.0);
     assert_eq!(f64::try_from((&a.value - &b.value).abs().max()).unwrap(), 0.0);
     assert_eq!(f64::try_from((&a.param_mean - &b.param_mean).abs().max()).unwrap(), 0.0);
+    // Adam's moments and step count come back too: two updates of 4 epochs × 4 minibatches.
+    let (saved, restored) = (first.ppo.opt.state(), resumed.ppo.opt.state());
+    assert_eq!(saved.len(), restored.len());
+    for ((name, a), (_, b)) in saved.iter().zip(&restored) {
+        assert_eq!(f64::try_from((a - b).abs().max().to_kind(Kind::Double)).unwrap(), 0.0, "{name}");
+    }
+    assert_eq!(i64::try_from(&restored[0].1.view([-1]).get(0)).unwrap(), 32);
     let mut resumed = resumed;
     assert_eq!(resumed.ppo.global_step, 128, "the step count goes on from the checkpoint");
     resumed.run().unwrap();

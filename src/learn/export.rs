@@ -7,9 +7,8 @@ use std::collections::HashMap;
 use tch::{Kind, Tensor, nn};
 
 use super::policy::{FrameEncoder, ObsDims, PolicyConfig};
-use crate::env::CHANNELS;
 use crate::onnx::contract::{
-    self, INPUT_ACTIONS, INPUT_GRIDS, INPUT_MASK, INPUT_TCP, MASKED_LOGIT, OUTPUT_PARAM_LOG_STD, OUTPUT_PARAM_MEAN,
+    INPUT_ACTIONS, INPUT_GRIDS, INPUT_MASK, INPUT_TCP, MASKED_LOGIT, OUTPUT_PARAM_LOG_STD, OUTPUT_PARAM_MEAN,
     OUTPUT_TYPE_LOGITS, OUTPUT_VALUE, PolicyMetadata, TrainingSummary,
 };
 use crate::onnx::graph::{Attr, Dim, GraphBuilder};
@@ -20,18 +19,7 @@ const LAYER_NORM_EPS: f32 = 1e-5;
 
 /// The metadata of a network of these sizes.
 pub fn metadata(dims: &ObsDims, env: crate::env::EnvConfig, training: TrainingSummary) -> PolicyMetadata {
-    PolicyMetadata {
-        riskrl_version: env!("CARGO_PKG_VERSION").into(),
-        contract: contract::CONTRACT_VERSION,
-        env,
-        channels: CHANNELS.iter().map(|c| c.to_string()).collect(),
-        tcp_width: dims.tcp_width,
-        max_actions: dims.max_actions,
-        action_token: dims.action_token,
-        action_types: crate::env::ACTION_TYPES.iter().map(|c| c.to_string()).collect(),
-        params: dims.params,
-        training,
-    }
+    PolicyMetadata::new(env, dims.tcp_width, dims.max_actions, training)
 }
 
 /// The network's variables by name, as f32 on the CPU.
@@ -269,6 +257,7 @@ fn coordinate_channels(h: usize, w: usize) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::CHANNELS;
     use crate::learn::policy::RiskPolicy;
     use crate::learn::ppo::ActorCritic;
 
@@ -314,7 +303,8 @@ mod tests {
             let env_config = crate::env::EnvConfig { frames: d.frames, rows: d.rows, cols: d.cols, surface_points: 50 };
             let model = policy_model(&vs, &d, &config, &metadata(&d, env_config, training));
             std::fs::write(&path, crate::onnx::graph::encode(&model)).unwrap();
-            let mut policy = crate::onnx::runtime::Policy::load(&path).expect("the export loads (scripts/setup-ort.sh)");
+            let mut policy =
+                crate::onnx::runtime::Policy::load(&path).expect("the export loads (scripts/setup-ort.sh)");
             for batch in [1usize, 4] {
                 let b = batch as i64;
                 let cpu = (Kind::Float, tch::Device::Cpu);
@@ -347,14 +337,16 @@ mod tests {
 #[cfg(test)]
 mod checker {
     use super::*;
+    use crate::env::CHANNELS;
     use crate::learn::policy::RiskPolicy;
 
     /// `onnx.checker.check_model(full_check=True)` from the Python `onnx` package that
     /// the training set-up installs beside torch (scripts/setup-train.sh).
     #[test]
     fn the_export_passes_the_onnx_checker_with_full_check() {
-        let python = std::path::PathBuf::from(std::env::var_os("VIRTUAL_ENV").expect("VIRTUAL_ENV: run scripts/test.sh"))
-            .join("bin/python");
+        let python =
+            std::path::PathBuf::from(std::env::var_os("VIRTUAL_ENV").expect("VIRTUAL_ENV: run scripts/test.sh"))
+                .join("bin/python");
         tch::manual_seed(3);
         let d = ObsDims {
             frames: 4,

@@ -10,6 +10,8 @@ pub mod risk_env;
 pub mod rollout;
 
 #[cfg(feature = "train")]
+pub mod adam;
+#[cfg(feature = "train")]
 pub mod export;
 #[cfg(feature = "train")]
 pub mod mlp;

@@ -7,7 +7,9 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use tch::{Device, Kind, Tensor, nn, nn::OptimizerConfig};
+use tch::{Device, Kind, Tensor, nn};
+
+use super::adam::Adam;
 
 use super::rollout::{Batch, Rollout, gae};
 use super::{EnvShape, Outcome, VecEnvironment};
@@ -121,7 +123,7 @@ pub struct Ppo<N: ActorCritic> {
     pub config: PpoConfig,
     pub net: N,
     pub vs: nn::VarStore,
-    opt: nn::Optimizer,
+    pub opt: Adam,
     shape: EnvShape,
     rollout: Rollout,
     /// Minibatch shuffles.
@@ -144,7 +146,7 @@ impl<N: ActorCritic> Ppo<N> {
     /// tch separately with `tch::manual_seed` for initialisation and sampling).
     pub fn new(config: PpoConfig, vs: nn::VarStore, net: N, shape: EnvShape, num_envs: usize, seed: u64) -> Self {
         // Adam with eps 1e-5 (not the usual 1e-8), as PPO's reference code uses.
-        let opt = nn::Adam::default().eps(1e-5).build(&vs, config.learning_rate).expect("optimizer");
+        let opt = Adam::new(&vs, config.learning_rate, 1e-5);
         Ppo {
             rollout: Rollout::new(shape.clone(), num_envs, config.num_steps),
             config,

@@ -12,14 +12,14 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn};
 
-use super::policy::{ObsDims, PolicyConfig, RiskPolicy};
+use super::policy::{FrameEncoder, ObsDims, PolicyConfig, RiskPolicy};
 use super::ppo::{ActorCritic, Ppo, PpoConfig, UpdateStats, deterministic_action};
 use super::risk_env::{RiskVecEnv, action, observe_one};
 use super::{EnvShape, VecEnvironment};
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, CHANNELS, Env, EnvConfig, EnvSpec};
 use crate::error::{Error, InputError};
-use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
 use crate::measures::{Measure, validate_measure};
+use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
 use crate::propose::{AssessedCell, file_form, measures_file_text};
 use crate::svg::{CurvePoint, learning_curve};
 use crate::text::shown_path;
@@ -27,6 +27,8 @@ use crate::text::shown_path;
 /// Files in the output folder.
 const CHECKPOINT_JSON: &str = "checkpoint.json";
 const CHECKPOINT_WEIGHTS: &str = "policy.safetensors";
+/// Adam's moments and step count.
+const CHECKPOINT_OPTIMISER: &str = "optimiser.safetensors";
 const METRICS: &str = "metrics.jsonl";
 const POLICY_ONNX: &str = "policy.onnx";
 const BEST_POLICY_ONNX: &str = "best-policy.onnx";
@@ -179,16 +181,22 @@ impl Trainer {
         } else {
             Device::Cpu
         };
-        let checkpoint = if options.resume { Some(read_checkpoint(&options.out)?) } else { None };
+        let checkpoint = if options.resume { Some(read_checkpoint(&options.out, "--resume")?) } else { None };
         let env_config = checkpoint.as_ref().map_or(options.env, |c| c.env);
         let mut cells = Vec::new();
         for path in &options.cells {
             let assessed = AssessedCell::load(path)?;
             let spec = Arc::new(EnvSpec::new(&assessed.cell, env_config)?);
             let file = format!("best-{}.measures.yaml", safe_file_stem(&assessed.cell.file.name));
-            let sha256 = cell_digest(path).map_err(|m| Error::Input(InputError::new(path, "", m)))?;
+            let sha256 = cell_digest(&assessed.cell).map_err(|m| Error::Input(InputError::new(path, "", m)))?;
             let digest = TrainedCell { name: assessed.cell.file.name.clone(), sha256 };
-            cells.push(TrainCell { assessed, file: digest, spec, best_return: None, measures_path: options.out.join(file) });
+            cells.push(TrainCell {
+                assessed,
+                file: digest,
+                spec,
+                best_return: None,
+                measures_path: options.out.join(file),
+            });
         }
         let specs: Vec<Arc<EnvSpec>> = cells.iter().map(|c| c.spec.clone()).collect();
         let env = RiskVecEnv::new(&specs, options.envs).map_err(|m| usage("CELL", m))?;
@@ -220,6 +228,11 @@ impl Trainer {
             vs.load(&weights).map_err(|e| runtime("read the checkpoint", &weights, e))?;
         }
         let mut ppo = Ppo::new(ppo_config, vs, net, shape, options.envs, seed ^ resumed_at);
+        if checkpoint.is_some() {
+            let path = options.out.join(CHECKPOINT_OPTIMISER);
+            let state = Tensor::read_safetensors(&path).map_err(|e| runtime("read the checkpoint", &path, e))?;
+            ppo.opt.load_state(&state).map_err(|m| runtime("resume from", &path, m))?;
+        }
         if let Some(c) = &checkpoint {
             ppo.global_step = c.global_step;
             ppo.iteration = c.iteration;
@@ -375,6 +388,8 @@ impl Trainer {
     pub fn save(&self) -> Result<(), Error> {
         let weights = self.options.out.join(CHECKPOINT_WEIGHTS);
         self.ppo.vs.save(&weights).map_err(|e| runtime("write", &weights, e))?;
+        let optimiser = self.options.out.join(CHECKPOINT_OPTIMISER);
+        Tensor::write_safetensors(&self.ppo.opt.state(), &optimiser).map_err(|e| runtime("write", &optimiser, e))?;
         let c = self.checkpoint();
         let path = self.options.out.join(CHECKPOINT_JSON);
         let text = serde_json::to_string_pretty(&c).map_err(|e| runtime("write", &path, e))?;
@@ -472,14 +487,27 @@ fn write_onnx(vs: &nn::VarStore, c: &Checkpoint, path: &Path) -> Result<(), Erro
     };
     let meta = super::export::metadata(&c.dims, c.env, training);
     let model = super::export::policy_model(vs, &c.dims, &c.policy, &meta);
-    std::fs::write(path, crate::onnx::graph::encode(&model)).map_err(|e| runtime("write", path, e))
+    // Through a temporary file and a rename: a `propose` reading the policy while
+    // training writes it sees the old file or the new one, never half of one.
+    let part = path.with_extension("onnx.part");
+    std::fs::write(&part, crate::onnx::graph::encode(&model)).map_err(|e| runtime("write", &part, e))?;
+    std::fs::rename(&part, path).map_err(|e| runtime("write", path, e))
 }
 
 /// `riskrl export`: the policy of a training folder (or of its checkpoint.json) as
 /// an ONNX file.
 pub fn export_checkpoint(checkpoint: &Path, out: &Path) -> Result<(), Error> {
-    let dir = if checkpoint.is_dir() { checkpoint } else { checkpoint.parent().unwrap_or(Path::new(".")) };
-    let c = read_checkpoint(dir)?;
+    let dir = if checkpoint.is_dir() {
+        checkpoint
+    } else if checkpoint.file_name().is_some_and(|n| n == CHECKPOINT_JSON) {
+        checkpoint.parent().unwrap_or(Path::new("."))
+    } else {
+        return Err(usage(
+            "CHECKPOINT",
+            format!("{} is neither a training folder nor its {CHECKPOINT_JSON}", shown_path(checkpoint)),
+        ));
+    };
+    let c = read_checkpoint(dir, "CHECKPOINT")?;
     let mut vs = nn::VarStore::new(Device::Cpu);
     // Creating the network declares its variables in `vs`, which `load` then fills.
     RiskPolicy::new(&vs.root(), c.dims, c.policy);
@@ -488,17 +516,51 @@ pub fn export_checkpoint(checkpoint: &Path, out: &Path) -> Result<(), Error> {
     write_onnx(&vs, &c, out)
 }
 
-fn read_checkpoint(out: &Path) -> Result<Checkpoint, Error> {
+/// Reads and checks `checkpoint.json` in `out`; `option` is the command-line argument
+/// that named the folder, for the message when there is none.
+fn read_checkpoint(out: &Path, option: &str) -> Result<Checkpoint, Error> {
     let path = out.join(CHECKPOINT_JSON);
     let text = crate::files::read_capped_text(&path, "checkpoint", CHECKPOINT_JSON_MAX_BYTES)
-        .map_err(|m| usage("--resume", format!("no checkpoint to resume in {}: {m}", shown_path(out))))?;
-    serde_json::from_str(&text).map_err(|e| {
+        .map_err(|m| usage(option, format!("no training checkpoint in {}: {m}", shown_path(out))))?;
+    let c: Checkpoint = serde_json::from_str(&text).map_err(|e| {
         Error::Input(InputError::new(
             &path,
             "",
             format!("not a riskrl checkpoint: {}", crate::files::clip(&e.to_string())),
         ))
-    })
+    })?;
+    check_sizes(&c).map_err(|(key, m)| Error::Input(InputError::new(&path, key, m)))?;
+    Ok(c)
+}
+
+/// Network sizes a hand-edited checkpoint could break the network with.
+fn check_sizes(c: &Checkpoint) -> Result<(), (&'static str, String)> {
+    let p = &c.policy;
+    if p.heads == 0 || p.d_model == 0 || !p.d_model.is_multiple_of(p.heads) {
+        return Err(("policy.heads", format!("{} heads do not divide d_model {}", p.heads, p.d_model)));
+    }
+    if let FrameEncoder::Patches { patch } = p.encoder
+        && (patch == 0 || patch > c.dims.rows || patch > c.dims.cols)
+    {
+        return Err((
+            "policy.encoder",
+            format!("a patch of {patch} cells does not fit the {} × {} grid", c.dims.rows, c.dims.cols),
+        ));
+    }
+    let d = &c.dims;
+    if (d.frames, d.rows, d.cols) != (c.env.frames, c.env.rows, c.env.cols) {
+        return Err(("dims", "the network's sizes differ from the environment's (env)".into()));
+    }
+    if !(1..=MAX_FRAMES).contains(&d.frames)
+        || !(MIN_GRID..=MAX_GRID).contains(&d.rows)
+        || !(MIN_GRID..=MAX_GRID).contains(&d.cols)
+    {
+        return Err((
+            "dims",
+            format!("frames are 1 to {MAX_FRAMES} and the grid {MIN_GRID} to {MAX_GRID} cells a side"),
+        ));
+    }
+    Ok(())
 }
 
 /// A learning-curve point from a metrics line (None for a line without returns yet).

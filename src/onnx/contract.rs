@@ -9,10 +9,10 @@
 //! `param_log_std [K, P]`, `value [B]`.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::cell::Cell;
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, CHANNELS, EnvConfig, EnvSpec, TCP_ROW_BASE, TCP_ROW_PER_ZONE};
 
 pub const INPUT_GRIDS: &str = "grids";
@@ -90,13 +90,20 @@ const KEYS: [&str; 13] = [
 impl PolicyMetadata {
     /// The metadata of a policy trained on environments of `spec`'s sizes.
     pub fn for_spec(spec: &EnvSpec, training: TrainingSummary) -> PolicyMetadata {
+        PolicyMetadata::new(spec.config, spec.tcp_width(), spec.cell.file.measures.max_actions, training)
+    }
+
+    /// The metadata of a policy at resolution `env` reading TCP rows of `tcp_width`
+    /// values and `max_actions` action tokens (channels, action types and parameters are
+    /// this riskrl's).
+    pub fn new(env: EnvConfig, tcp_width: usize, max_actions: usize, training: TrainingSummary) -> PolicyMetadata {
         PolicyMetadata {
             riskrl_version: env!("CARGO_PKG_VERSION").into(),
             contract: CONTRACT_VERSION,
-            env: spec.config,
+            env,
             channels: CHANNELS.iter().map(|c| c.to_string()).collect(),
-            tcp_width: spec.tcp_width(),
-            max_actions: spec.cell.file.measures.max_actions,
+            tcp_width,
+            max_actions,
             action_token: ACTION_TOKEN,
             action_types: ACTION_TYPES.iter().map(|c| c.to_string()).collect(),
             params: PARAMS,
@@ -136,7 +143,10 @@ impl PolicyMetadata {
             v.trim().parse::<usize>().map_err(|_| format!("metadata {key} is {v:?}, not a whole number"))
         };
         let list = |key: &str| -> Result<Vec<String>, String> { Ok(get(key)?.split(',').map(String::from).collect()) };
-        let contract = number("riskrl.contract")? as u32;
+        let contract = {
+            let v = get("riskrl.contract")?;
+            v.trim().parse::<u32>().map_err(|_| format!("metadata riskrl.contract is {v:?}, not a contract version"))?
+        };
         if contract != CONTRACT_VERSION {
             return Err(format!(
                 "the policy follows contract version {contract}; this riskrl reads version {CONTRACT_VERSION}"
@@ -170,7 +180,11 @@ impl PolicyMetadata {
         let ours = PolicyMetadata::for_spec(spec, self.training.clone());
         let mut differences = Vec::new();
         if ours.channels != self.channels {
-            differences.push(format!("grid channels {} (this riskrl: {})", self.channels.join(","), ours.channels.join(",")));
+            differences.push(format!(
+                "grid channels {} (this riskrl: {})",
+                self.channels.join(","),
+                ours.channels.join(",")
+            ));
         }
         if ours.action_types != self.action_types || ours.params != self.params {
             differences.push(format!(
@@ -185,10 +199,7 @@ impl PolicyMetadata {
             differences.push(format!("action tokens of {} (this riskrl: {})", self.action_token, ours.action_token));
         }
         if ours.max_actions != self.max_actions {
-            differences.push(format!(
-                "measures.max_actions {} (this cell: {})",
-                self.max_actions, ours.max_actions
-            ));
+            differences.push(format!("measures.max_actions {} (this cell: {})", self.max_actions, ours.max_actions));
         }
         if ours.tcp_width != self.tcp_width {
             differences.push(format!(
@@ -201,9 +212,11 @@ impl PolicyMetadata {
         (!differences.is_empty()).then(|| format!("the policy was trained for {}", differences.join(", ")))
     }
 
-    /// The training cell with this name, if any.
-    pub fn trained_cell(&self, name: &str) -> Option<&TrainedCell> {
-        self.training.cells.iter().find(|c| c.name == name)
+    /// Was the policy trained on this cell (same name and digest)? `None`: not on any
+    /// cell of this name; `Some(false)`: on another version of it.
+    pub fn trained_on(&self, name: &str, sha256: &str) -> Option<bool> {
+        let same_name: Vec<&TrainedCell> = self.training.cells.iter().filter(|c| c.name == name).collect();
+        (!same_name.is_empty()).then(|| same_name.iter().any(|c| c.sha256 == sha256))
     }
 }
 
@@ -212,20 +225,38 @@ fn zones_of(width: usize) -> usize {
     width.saturating_sub(TCP_ROW_BASE) / TCP_ROW_PER_ZONE
 }
 
-/// The SHA-256 of a cell file's bytes, in hex: the policy file records it for each
-/// training cell, so that `propose` can tell a cell the policy has seen.
+/// SHA-256 of bytes, in hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The digest of a cell as a policy has seen it: SHA-256 over the cell file, its URDF
+/// and its trajectory CSV (each file's length, then its bytes), in hex. The policy file
+/// records it for each training cell, so that `propose` can tell a cell the policy has
+/// seen from one changed since, in the robot or the motion as much as in the layout.
+/// Meshes are not included: a changed mesh under the same URDF goes unnoticed.
 ///
 /// # Errors
-/// When the file cannot be read (a message naming it).
-pub fn cell_digest(path: &Path) -> Result<String, String> {
-    use sha2::Digest;
-    let bytes = crate::files::read_capped(path, "cell file", DIGEST_MAX_BYTES)?;
-    Ok(sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+/// When a file cannot be read (a message naming it).
+pub fn cell_digest(cell: &Cell) -> Result<String, String> {
+    let mut files = vec![(cell.path.as_path(), "cell file"), (cell.file.robot.urdf.as_path(), "URDF")];
+    if let Some(csv) = &cell.file.trajectory.csv {
+        files.push((csv.as_path(), "trajectory CSV"));
+    }
+    let mut all = Vec::new();
+    for (path, what) in files {
+        let bytes = crate::files::read_capped(path, what, DIGEST_MAX_BYTES)?;
+        all.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
+        all.extend_from_slice(&bytes);
+    }
+    Ok(sha256_hex(&all))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn metadata() -> PolicyMetadata {
         PolicyMetadata {
@@ -271,16 +302,15 @@ mod tests {
     }
 
     #[test]
-    fn the_digest_is_the_sha256_of_the_bytes() {
-        let dir = std::env::temp_dir().join(format!("riskrl-digest-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("abc.yaml");
-        std::fs::write(&path, b"abc").unwrap();
+    fn the_digest_is_sha256_and_covers_the_robot_and_the_motion() {
         // FIPS 180-2, appendix B.1: SHA-256("abc").
-        assert_eq!(
-            cell_digest(&path).unwrap(),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
-        );
-        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+        let cell = Cell::load(&examples.join("workspace-sharing/cell.yaml")).unwrap();
+        let digest = cell_digest(&cell).unwrap();
+        assert_eq!(digest.len(), 64);
+        let mut other_robot = cell.clone();
+        other_robot.file.robot.urdf = examples.join("robots/arm7/arm7.urdf");
+        assert_ne!(cell_digest(&other_robot).unwrap(), digest, "another URDF is another cell");
     }
 }

@@ -203,7 +203,10 @@ mod tests {
         let back = ModelProto::decode(bytes.as_slice()).unwrap();
         assert_eq!(back, model);
         let graph = back.graph.unwrap();
-        assert_eq!(graph.initializer[0].raw_data, [1f32, 2.0, 3.0].iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<_>>());
+        assert_eq!(
+            graph.initializer[0].raw_data,
+            [1f32, 2.0, 3.0].iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<_>>()
+        );
         assert_eq!(graph.node.len(), 2);
         assert_eq!(back.metadata_props[0].value, "v");
         assert_eq!(back.opset_import[0].version, OPSET);

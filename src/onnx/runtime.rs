@@ -97,7 +97,10 @@ fn library_candidates() -> Vec<PathBuf> {
 
 /// Loads the library at `path` and builds the process's environment.
 fn load_from(path: &Path) -> Result<Environment, String> {
-    let builder = ort::init_from(path).map_err(|e| crate::files::clip(&e.to_string()))?;
+    // ort resolves a relative path against the executable's folder first; riskrl means
+    // the current folder, as everywhere else.
+    let path = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    let builder = ort::init_from(&path).map_err(|e| crate::files::clip(&e.to_string()))?;
     builder.with_name("riskrl").with_telemetry(false).build().map_err(|e| crate::files::clip(&e.to_string()))
 }
 
@@ -139,6 +142,9 @@ fn runtime() -> Result<&'static Environment, Error> {
     RUNTIME.get_or_init(load_runtime).as_ref().map_err(|e| Error::Runtime(e.clone()))
 }
 
+/// The largest log standard deviation a policy may output.
+const MAX_LOG_STD: f32 = 20.0;
+
 /// What one policy evaluation returns for a batch of B rows (K action types, P
 /// parameters), row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -173,10 +179,7 @@ impl Policy {
         let refuse = |key: &str, m: String| Error::Input(InputError::new(path, key, m));
         let bytes = crate::files::read_capped(path, "policy file", MAX_MODEL_BYTES).map_err(|e| refuse("", e))?;
         let metadata = read_metadata(&bytes).map_err(|(key, m)| refuse(key, m))?;
-        let sha256 = {
-            use sha2::Digest;
-            sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect()
-        };
+        let sha256 = crate::onnx::contract::sha256_hex(&bytes);
         let env = runtime()?;
         let cannot = |e: String| refuse("", format!("ONNX Runtime cannot load it: {}", crate::files::clip(&e)));
         let session = Session::builder(env)
@@ -260,10 +263,10 @@ impl Policy {
         let refuse = move |e: String| Error::Input(InputError::new(&path, "", e));
         let ort_error = |e: ort::Error| crate::files::clip(&e.to_string());
         let inputs = ort::inputs![
-            INPUT_GRIDS => TensorRef::from_array_view(([batch, t, m.channels.len(), h, w], grids)).map_err(|e| Error::Runtime(ort_error(e)))?,
-            INPUT_TCP => TensorRef::from_array_view(([batch, t, m.tcp_width], tcp)).map_err(|e| Error::Runtime(ort_error(e)))?,
-            INPUT_ACTIONS => TensorRef::from_array_view(([batch, m.max_actions, m.action_token], actions)).map_err(|e| Error::Runtime(ort_error(e)))?,
-            INPUT_MASK => TensorRef::from_array_view(([batch, k], mask)).map_err(|e| Error::Runtime(ort_error(e)))?,
+            INPUT_GRIDS => TensorRef::from_array_view(([batch, t, m.channels.len(), h, w], grids)).map_err(|e| refuse(ort_error(e)))?,
+            INPUT_TCP => TensorRef::from_array_view(([batch, t, m.tcp_width], tcp)).map_err(|e| refuse(ort_error(e)))?,
+            INPUT_ACTIONS => TensorRef::from_array_view(([batch, m.max_actions, m.action_token], actions)).map_err(|e| refuse(ort_error(e)))?,
+            INPUT_MASK => TensorRef::from_array_view(([batch, k], mask)).map_err(|e| refuse(ort_error(e)))?,
         ];
         let outputs =
             self.session.run(inputs).map_err(|e| refuse(format!("the policy failed to run: {}", ort_error(e))))?;
@@ -282,10 +285,18 @@ impl Policy {
             }
             Ok(data.to_vec())
         };
+        let param_log_std = take(OUTPUT_PARAM_LOG_STD, k * p)?;
+        // exp(log_std) overflows f32 past about 88, and ∞ × a zero draw is NaN: a
+        // standard deviation past e^20 in the [-1, 1] action scale is a broken policy.
+        if param_log_std.iter().any(|&v| v > MAX_LOG_STD) {
+            return Err(refuse(format!(
+                "output `{OUTPUT_PARAM_LOG_STD}` holds values above {MAX_LOG_STD}: the policy is broken"
+            )));
+        }
         Ok(PolicyHeads {
             type_logits: take(OUTPUT_TYPE_LOGITS, batch * k)?,
             param_mean: take(OUTPUT_PARAM_MEAN, batch * k * p)?,
-            param_log_std: take(OUTPUT_PARAM_LOG_STD, k * p)?,
+            param_log_std,
             value: take(OUTPUT_VALUE, batch)?,
         })
     }
