@@ -138,9 +138,24 @@ pub fn find_cells(dir: &Path) -> Result<Vec<PathBuf>, InputError> {
 /// is named before any search time is spent.
 pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Error> {
     let paths = find_cells(dir)?;
+    // A policy that cannot read one of the cells is refused before the first proposal.
+    let policy = match &options.proposer {
+        Proposer::Policy(config) => Some(crate::onnx::runtime::Policy::load(&config.model)?),
+        Proposer::Search(_) => None,
+    };
     for p in &paths {
         let cell = crate::cell::Cell::load(p)?;
         crate::scene::Scene::build(&cell)?;
+        if let (Some(policy), Proposer::Policy(config)) = (&policy, &options.proposer) {
+            let spec = crate::env::EnvSpec::new(&cell, policy.metadata.env)?;
+            if let Some(why) = policy.metadata.misfit(&spec) {
+                return Err(Error::Input(InputError::new(
+                    &config.model,
+                    "metadata",
+                    format!("{why}; it cannot read the cell {}", shown_path(p)),
+                )));
+            }
+        }
     }
     let mut cells = Vec::with_capacity(paths.len());
     for p in &paths {

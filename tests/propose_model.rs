@@ -151,6 +151,11 @@ fn eval_takes_the_policy() {
     assert!(json["summary"]["model"].as_str().unwrap().ends_with("policy.onnx"));
     assert!(json["summary"].get("budget_s").is_none(), "the policy has no budget");
     assert_eq!(json["cells"][0]["assessments"], 17, "the deterministic rollout and 16 samples");
+    // A cell the policy cannot read is refused before the first proposal.
+    variant_of("tiny-aisle", &cells, "tiny-aisle.yaml", |t| t);
+    let (code, stdout, stderr, took) = run(&["eval", &s(&cells), "--model", &model], &[], PROPOSE_LIMIT);
+    common::assert_refused("eval with a cell of fewer actions", code, &stdout, &stderr, &["max_actions", "tiny-aisle"]);
+    assert!(took < Duration::from_secs(5), "refused before proposing: {took:?}");
 }
 
 #[test]
