@@ -146,15 +146,8 @@ pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Erro
     for p in &paths {
         let cell = crate::cell::Cell::load(p)?;
         crate::scene::Scene::build(&cell)?;
-        if let (Some(policy), Proposer::Policy(config)) = (&policy, &options.proposer) {
-            let spec = crate::env::EnvSpec::new(&cell, policy.metadata.env)?;
-            if let Some(why) = policy.metadata.misfit(&spec) {
-                return Err(Error::Input(InputError::new(
-                    &config.model,
-                    "metadata",
-                    format!("{why}; it cannot read the cell {}", shown_path(p)),
-                )));
-            }
+        if let Some(policy) = &policy {
+            crate::propose::policy_env(policy, &cell)?;
         }
     }
     let mut cells = Vec::with_capacity(paths.len());

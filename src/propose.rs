@@ -447,18 +447,25 @@ fn propose_by_search(path: &Path, config: &CemConfig, progress: bool, start: Ins
     Ok(v.into_proposal(assessed, ProposerInfo::Search(info), start))
 }
 
+/// The cell's environment at the policy's resolution; a cell whose observations the
+/// network cannot read is refused, naming the policy file.
+pub fn policy_env(policy: &Policy, cell: &Cell) -> Result<Arc<EnvSpec>, Error> {
+    let spec = Arc::new(EnvSpec::new(cell, policy.metadata.env)?);
+    match policy.metadata.misfit(&spec) {
+        Some(why) => Err(Error::Input(InputError::new(
+            &policy.path,
+            "metadata",
+            format!("{why}; it cannot read the cell {}", crate::text::shown_path(&cell.path)),
+        ))),
+        None => Ok(spec),
+    }
+}
+
 fn propose_by_policy(path: &Path, config: &PolicyConfig, start: Instant) -> Result<Proposal, Error> {
     // The policy file first: a wrong one is named before the cell is assessed.
     let mut policy = Policy::load(&config.model)?;
     let assessed = AssessedCell::load(path)?;
-    let spec = Arc::new(EnvSpec::new(&assessed.cell, policy.metadata.env)?);
-    if let Some(why) = policy.metadata.misfit(&spec) {
-        return Err(Error::Input(InputError::new(
-            &config.model,
-            "metadata",
-            format!("{why}; it cannot read the cell {}", crate::text::shown_path(path)),
-        )));
-    }
+    let spec = policy_env(&policy, &assessed.cell)?;
     let digest = cell_digest(&assessed.cell).map_err(|e| InputError::new(path, "", e))?;
     let m = &policy.metadata;
     let trained = m.trained_on(&assessed.cell.file.name, &digest);
