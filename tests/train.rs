@@ -162,3 +162,40 @@ fn policy_samples_per_second() {
         println!("encoder={encoder:?} train_samples_per_s={train_sps:.0} forward_samples_per_s={forward_sps:.0}");
     }
 }
+
+/// `riskrl export` of a hand-edited or mistaken checkpoint: exit 2 in one line naming
+/// the file and the key, never a panic inside the network.
+#[test]
+fn a_broken_checkpoint_is_refused_by_export() {
+    let out = std::env::temp_dir().join(format!("riskrl-export-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    Trainer::new(tiny_options(out.clone(), 64, false)).unwrap().run().unwrap();
+    let json = out.join("checkpoint.json");
+    let original = std::fs::read_to_string(&json).unwrap();
+    let onnx = out.join("x.onnx");
+    let export = |target: &std::path::Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_riskrl"))
+            .args(["export", target.to_str().unwrap(), "--out", onnx.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    let edits: [(&str, &str, &str, &str); 3] = [
+        ("no heads", "\"heads\": 4", "\"heads\": 0", "policy.heads"),
+        ("heads that do not divide d_model", "\"heads\": 4", "\"heads\": 3", "policy.heads"),
+        ("a patch larger than the grid", "\"patch\": 8", "\"patch\": 9", "policy.encoder"),
+    ];
+    for (what, from, to, key) in edits {
+        assert!(original.contains(from), "{what}: {from} not in {original}");
+        std::fs::write(&json, original.replace(from, to)).unwrap();
+        let run = export(&out);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{what}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{what}: {stderr}");
+        assert!(stderr.contains("checkpoint.json") && stderr.contains(key), "{what}: {stderr}");
+    }
+    std::fs::write(&json, &original).unwrap();
+    let run = export(&out.join("metrics.jsonl"));
+    assert_eq!(run.status.code(), Some(2), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(!onnx.exists(), "nothing written for a refused checkpoint");
+    let _ = std::fs::remove_dir_all(&out);
+}
