@@ -621,47 +621,48 @@ impl Default for MeasureDevices {
     }
 }
 
-/// Reward coefficients of the decision process (docs/risk-model.md; README "The decision process").
+/// Reward coefficients of the decision process (README "The decision process";
+/// docs/training.md, "The reward").
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RewardSpec {
-    #[serde(default = "d_beta")]
-    pub beta: f64,
-    #[serde(default = "d_five")]
+    /// Weight of the probability of contact removed, relative to the baseline's.
+    #[serde(default = "d_alpha_po")]
     pub alpha_po: f64,
-    #[serde(default = "d_five")]
-    pub alpha_haa: f64,
-    #[serde(default = "d_one")]
-    pub alpha_ct: f64,
-    #[serde(default = "d_one")]
-    pub alpha_v: f64,
-    #[serde(default = "d_one")]
+    /// Weight of the user's cost added (`cost:` of the cell, `crate::cost`).
+    #[serde(default = "d_reward_cost")]
+    pub cost: f64,
+    #[serde(default = "d_success_bonus")]
     pub success_bonus: f64,
-    #[serde(default = "d_beta")]
+    #[serde(default = "d_invalid_penalty")]
     pub invalid_penalty: f64,
 }
-fn d_beta() -> f64 {
-    0.1
-}
-fn d_five() -> f64 {
+fn d_alpha_po() -> f64 {
     5.0
 }
-fn d_one() -> f64 {
+fn d_reward_cost() -> f64 {
+    0.5
+}
+fn d_success_bonus() -> f64 {
     1.0
+}
+fn d_invalid_penalty() -> f64 {
+    0.1
 }
 impl Default for RewardSpec {
     fn default() -> Self {
         RewardSpec {
-            beta: d_beta(),
-            alpha_po: d_five(),
-            alpha_haa: d_five(),
-            alpha_ct: d_one(),
-            alpha_v: d_one(),
-            success_bonus: d_one(),
-            invalid_penalty: d_beta(),
+            alpha_po: d_alpha_po(),
+            cost: d_reward_cost(),
+            success_bonus: d_success_bonus(),
+            invalid_penalty: d_invalid_penalty(),
         }
     }
 }
+
+/// The largest reward coefficient accepted: returns of that order already swamp
+/// the learner's value head; more is a typo.
+pub const MAX_REWARD_COEFFICIENT: f64 = 1e3;
 
 /// Resource budget: a cell file from someone else must not exhaust the machine.
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -757,6 +758,9 @@ pub struct CellFile {
     pub measures: MeasureDevices,
     #[serde(default)]
     pub reward: RewardSpec,
+    /// What "cheaper" means for this cell's proposals (`crate::cost`).
+    #[serde(default)]
+    pub cost: crate::cost::CostWeights,
     #[serde(default)]
     pub budget: BudgetSpec,
 }
@@ -871,6 +875,10 @@ impl Cell {
         }
         v.risk(&file.risk)?;
         v.measure_devices(&file.measures)?;
+        if let Some((key, why)) = file.cost.invalid() {
+            return Err(v.err(format!("cost.{key}"), why));
+        }
+        v.reward(&file.reward)?;
         Ok(Cell { path: path.to_path_buf(), file, grid, waypoints, components })
     }
 
@@ -1507,6 +1515,24 @@ impl Validator<'_> {
             }
         }
         r.body_model(self.path).map(|_| ())
+    }
+
+    fn reward(&self, r: &RewardSpec) -> Result<(), InputError> {
+        let named = [
+            ("alpha_po", r.alpha_po),
+            ("cost", r.cost),
+            ("success_bonus", r.success_bonus),
+            ("invalid_penalty", r.invalid_penalty),
+        ];
+        for (key, value) in named {
+            if !(0.0..=MAX_REWARD_COEFFICIENT).contains(&value) {
+                return Err(self.err(
+                    format!("reward.{key}"),
+                    format!("a reward coefficient lies in [0, {MAX_REWARD_COEFFICIENT}], got {}", number(value)),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn measure_devices(&self, m: &MeasureDevices) -> Result<(), InputError> {

@@ -9,6 +9,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::cell::{Cell, Grid};
+use crate::cost::Cost;
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::measures::{
@@ -54,6 +55,59 @@ impl ActionType {
 pub struct Action {
     pub kind: ActionType,
     pub p: [f32; 3],
+}
+
+impl Action {
+    /// The action a network or a search chose, as a type index (in [`ACTION_TYPES`]
+    /// order) and its raw parameters; the environment clips them to [-1, 1]. An index
+    /// past the last type is END.
+    pub fn decode(kind: usize, params: &[f32]) -> Action {
+        let p = |j: usize| params.get(j).copied().unwrap_or(0.0);
+        Action { kind: ActionType::ALL.get(kind).copied().unwrap_or(ActionType::End), p: [p(0), p(1), p(2)] }
+    }
+}
+
+/// What an episode did, recorded step by step: the one record kept by training, the
+/// policy's rollouts and the search, so that a proposer proposes what the learner earned.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Episode {
+    pub actions: Vec<Action>,
+    /// Sum of the rewards (success bonus and penalties included).
+    pub episode_return: f64,
+    /// The episode ended with every risk acceptable and every check passed.
+    pub success: bool,
+    /// The episode has ended (success, END or `max_actions`).
+    pub done: bool,
+}
+
+impl Episode {
+    /// Takes `action` in `env` and records it.
+    pub fn step(&mut self, env: &mut Env, action: Action) -> Step {
+        let step = env.step(action);
+        self.actions.push(action);
+        self.episode_return += step.reward;
+        if step.terminated || step.truncated {
+            self.success = step.success;
+            self.done = true;
+        }
+        step
+    }
+
+    /// One whole episode from `env`'s reset state, each action chosen by `choose` from
+    /// the environment and the step's index.
+    pub fn run(env: &mut Env, mut choose: impl FnMut(&Env, usize) -> Action) -> Episode {
+        env.reset();
+        let mut episode = Episode::default();
+        // The environment ends every episode by `max_actions`; the bound only guards that.
+        for k in 0..=env.spec.max_actions() {
+            if episode.done {
+                break;
+            }
+            let action = choose(env, k);
+            episode.step(env, action);
+        }
+        episode
+    }
 }
 
 /// Sizes of the policy's view of the cell.
@@ -115,24 +169,19 @@ pub struct Step {
 pub struct Figures {
     pub po_sum: f64,
     pub r_sum: u64,
-    pub haa_cells: u64,
-    /// 1 / SR_t per frame.
-    pub inverse_speed: Vec<f64>,
-    /// Σ zone volume × active time, m³·s.
-    pub volume_time: f64,
+    /// The user's cost of the measures (`crate::cost`, the cell's weights).
+    pub cost: f64,
     pub success: bool,
 }
 
 impl Figures {
-    fn of(applied: &Applied, cell: &Cell) -> Figures {
+    fn of(applied: &Applied, cell: &Cell, cost: f64) -> Figures {
         let a = &applied.assessment;
         let checks_pass = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio).iter().all(|c| c.passed);
         Figures {
             po_sum: a.po_sum,
             r_sum: a.r_sum,
-            haa_cells: a.haa.iter().map(|h| h.count() as u64).sum(),
-            inverse_speed: a.speed_ratio.iter().map(|s| 1.0 / s).collect(),
-            volume_time: applied.tcp_volume_time(),
+            cost,
             success: checks_pass && a.max_risk <= cell.file.risk.acceptable && a.mhaa_blocked.is_empty(),
         }
     }
@@ -150,14 +199,17 @@ pub struct EnvSpec {
     pub baseline_r_entries: u64,
     baseline_applied: Applied,
     mhaa: BitGrid,
-    /// Grid area × 2.5 m × cycle: the normalisation of the zones' volume × time.
-    volume_time_scale: f64,
 }
 
 impl EnvSpec {
     /// Maps a cell onto the policy resolution: square cells covering the cell's grid,
     /// `config.frames` frames, `config.surface_points` points.
     pub fn new(cell: &Cell, config: EnvConfig) -> Result<EnvSpec, InputError> {
+        EnvSpec::with_robot(cell, config, Robot::load(cell)?)
+    }
+
+    /// [`EnvSpec::new`] with the cell's robot already loaded.
+    pub fn with_robot(cell: &Cell, config: EnvConfig, robot: Robot) -> Result<EnvSpec, InputError> {
         let g = &cell.grid;
         let extent = [g.nx as f64 * g.cell_m, g.ny as f64 * g.cell_m];
         let cell_m = (extent[0] / config.cols as f64).max(extent[1] / config.rows as f64);
@@ -166,17 +218,15 @@ impl EnvSpec {
         policy.grid = grid;
         policy.file.trajectory.frames = config.frames;
         policy.file.robot.surface_points = config.surface_points;
-        let robot = Robot::load(&policy)?;
         let scene = Scene::from_robot(&policy, robot)?;
         let model = RiskModel::new(&policy, &scene)?;
         let baseline_applied = apply_measures(&policy, &scene, &model, &[]);
-        let baseline = Figures::of(&baseline_applied, &policy);
+        // Without measures nothing is slowed or closed: the cost is 0.
+        let baseline = Figures::of(&baseline_applied, &policy, 0.0);
         let mut mhaa = BitGrid::for_grid(&grid);
         for (_, cells) in &model.mandatory {
             mhaa.union_with(cells);
         }
-        let area = extent[0] * extent[1];
-        let volume_time_scale = area * ZONE_MAX_HEIGHT_M * scene.path.duration_s();
         Ok(EnvSpec {
             baseline_r_entries: baseline_applied.assessment.r_entries,
             cell: policy,
@@ -186,12 +236,38 @@ impl EnvSpec {
             baseline,
             baseline_applied,
             mhaa,
-            volume_time_scale,
         })
     }
 
     fn max_actions(&self) -> usize {
         self.cell.file.measures.max_actions
+    }
+
+    /// The cell without measures at the policy resolution.
+    pub fn baseline_applied(&self) -> &Applied {
+        &self.baseline_applied
+    }
+
+    /// What `measures` cost, and whether they succeed (every risk acceptable, every
+    /// check passed), at the policy resolution; `cache` and `hints` (the zones' speed
+    /// ratios to start from) as in `apply_measures_cached`.
+    pub fn judge(&self, measures: &[Measure], cache: &mut EvaluationCache, hints: &[f64]) -> (Cost, bool, Applied) {
+        let applied = apply_measures_cached(&self.cell, &self.scene, &self.model, measures, cache, hints);
+        let cost = self.cost_of(&applied, measures.len());
+        let figures = Figures::of(&applied, &self.cell, cost.total);
+        (cost, figures.success, applied)
+    }
+
+    /// The cost of an applied set of `count` measures at the policy resolution.
+    pub fn cost_of(&self, applied: &Applied, count: usize) -> Cost {
+        Cost::of(
+            &self.cell.file.cost,
+            &self.scene,
+            &self.baseline_applied.assessment,
+            &applied.assessment,
+            count,
+            applied.tcp_volume_time(),
+        )
     }
 
     /// Floor point of parameters in [-1, 1]² over the grid's extent.
@@ -290,6 +366,9 @@ impl Env {
     }
     pub fn applied(&self) -> &Applied {
         &self.applied
+    }
+    pub fn spec(&self) -> &Arc<EnvSpec> {
+        &self.spec
     }
     pub fn figures(&self) -> &Figures {
         &self.figures
@@ -445,7 +524,7 @@ impl Env {
         if applied.assessment.mhaa_blocked.len() > self.applied.assessment.mhaa_blocked.len() {
             return reject(self, outcome, |r| &mut r.mhaa_blocked);
         }
-        let figures = Figures::of(&applied, &spec.cell);
+        let figures = Figures::of(&applied, &spec.cell, spec.cost_of(&applied, trial.len()).total);
         outcome.reward += reward(&spec, &self.figures, &figures);
         if figures.success {
             outcome.reward += spec.cell.file.reward.success_bonus;
@@ -544,20 +623,17 @@ impl Env {
     }
 }
 
-/// The reward of a change from `old` to `new` figures (README, "The decision process"): each term relative
-/// to the cell's own baseline, so that none vanishes with the grid's extent; a term
-/// whose baseline is 0 is 0.
+/// The reward of a change from `old` to `new` figures (README, "The decision process"):
+/// the risk removed — probability of contact and risk levels, each relative to the
+/// cell's own baseline so that neither vanishes with the grid's extent (0 when its
+/// baseline is 0) — less the user's cost added (`crate::cost`), so that the policy is
+/// pushed towards what the user would pick, not only towards the first success.
 pub fn reward(spec: &EnvSpec, old: &Figures, new: &Figures) -> f64 {
     let k = &spec.cell.file.reward;
-    let base = &spec.baseline;
     let rel = |d: f64, b: f64| if b > 0.0 { d / b } else { 0.0 };
-    let d_po = rel(new.po_sum - old.po_sum, base.po_sum);
+    let d_po = rel(new.po_sum - old.po_sum, spec.baseline.po_sum);
     let d_r = rel(new.r_sum as f64 - old.r_sum as f64, 5.0 * spec.baseline_r_entries as f64);
-    let d_haa = rel(new.haa_cells as f64 - old.haa_cells as f64, base.haa_cells as f64);
-    let nt = new.inverse_speed.len().max(1) as f64;
-    let d_ct = new.inverse_speed.iter().zip(&old.inverse_speed).map(|(a, b)| a - b).sum::<f64>() / nt;
-    let d_v = rel(new.volume_time - old.volume_time, spec.volume_time_scale);
-    -k.alpha_po * d_po - d_r + k.beta * (k.alpha_haa * d_haa - k.alpha_ct * d_ct - k.alpha_v * d_v)
+    -k.alpha_po * d_po - d_r - k.cost * (new.cost - old.cost)
 }
 
 /// E environments stepped in parallel (rayon), deterministic: each environment's
@@ -594,5 +670,5 @@ impl VecEnv {
 pub fn fresh_figures(env: &Env) -> Figures {
     let spec = &env.spec;
     let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &env.measures);
-    Figures::of(&applied, &spec.cell)
+    Figures::of(&applied, &spec.cell, spec.cost_of(&applied, env.measures.len()).total)
 }

@@ -29,9 +29,21 @@ pub struct CellResult {
     pub unacceptable: usize,
     /// Episode return of the proposal at the policy resolution.
     pub reward: f64,
-    /// Share of the accessible floor the measures take away (0.1 = a tenth).
-    pub haa_loss: f64,
+    /// Share of the free floor the measures close (0.1 = a tenth), as the cost counts it.
+    pub floor_lost: f64,
     pub cycle_time_increase: f64,
+    /// The proposal's cost (`crate::cost`, the cell's weights).
+    pub cost: f64,
+    /// One TCP zone over the whole grid, the baseline every row is judged against.
+    pub whole_grid_zone: BaselineResult,
+    /// The proposal's cycle-time increase over the whole-grid zone's, when both are
+    /// accepted (and the zone slows the cycle at all).
+    pub ratio_to_whole_grid: Option<f64>,
+    /// The proposal costs what the whole-grid zone costs: nothing was gained over it.
+    pub at_whole_grid_cost: bool,
+    /// The engineer's file beside the cell (`measures.yaml` beside a `cell.yaml`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub engineer: Option<BaselineResult>,
     /// m³·s.
     pub tcp_volume_time: f64,
     pub measures: usize,
@@ -43,9 +55,33 @@ pub struct CellResult {
     pub assessments: u64,
 }
 
+/// A baseline's figures in an `eval` row.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BaselineResult {
+    pub accepted: bool,
+    pub cycle_time_increase: f64,
+    pub floor_lost: f64,
+    pub cost: f64,
+}
+
+impl BaselineResult {
+    fn of(b: &crate::propose::Baseline) -> BaselineResult {
+        BaselineResult {
+            accepted: b.accepted,
+            cycle_time_increase: b.cost.cycle_time_increase,
+            floor_lost: b.cost.floor_lost,
+            cost: b.cost.total,
+        }
+    }
+}
+
 impl CellResult {
     fn of(path: &Path, p: &Proposal) -> CellResult {
-        let (before, after) = (p.before(), &p.report.summary);
+        let after = &p.report.summary;
+        let cost = p.report.cost.expect("a proposal is costed");
+        let baseline = |name: &str| p.baselines.iter().find(|b| b.name == name).map(BaselineResult::of);
+        let whole = baseline("whole_grid_zone").expect("every proposal is costed beside the whole-grid zone");
+        let both = p.accepted() && whole.accepted;
         CellResult {
             cell: p.report.cell.clone(),
             file: shown_path(path),
@@ -54,8 +90,14 @@ impl CellResult {
             max_risk: after.max_risk,
             unacceptable: after.unacceptable,
             reward: p.proposer.reward(),
-            haa_loss: if before.haa_fraction > 0.0 { 1.0 - after.haa_fraction / before.haa_fraction } else { 0.0 },
+            floor_lost: cost.floor_lost,
             cycle_time_increase: after.cycle_time_increase,
+            cost: cost.total,
+            ratio_to_whole_grid: (both && whole.cycle_time_increase > 0.0)
+                .then(|| after.cycle_time_increase / whole.cycle_time_increase),
+            at_whole_grid_cost: both && (cost.total - whole.cost).abs() <= crate::cost::COST_EPSILON,
+            whole_grid_zone: whole,
+            engineer: baseline("engineer"),
             tcp_volume_time: after.tcp_volume_time,
             measures: p.measures.len(),
             wall_s: p.wall_s,
@@ -72,9 +114,8 @@ pub struct EvalSummary {
     pub cells: usize,
     pub accepted: usize,
     pub acceptance_rate: f64,
-    /// Search budget per cell, s (search proposer only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub budget_s: Option<f64>,
+    /// Budget per cell (proposer, polish, verification), s.
+    pub budget_s: f64,
     /// The policy file (policy proposer only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model: Option<String>,
@@ -82,8 +123,22 @@ pub struct EvalSummary {
     pub median_wall_s: Option<f64>,
     pub median_first_accepted_s: Option<f64>,
     pub median_cycle_time_increase: Option<f64>,
-    pub median_haa_loss: Option<f64>,
+    pub median_floor_lost: Option<f64>,
     pub median_tcp_volume_time: Option<f64>,
+    /// Cells where the whole-grid zone alone is accepted.
+    pub whole_grid_accepted: usize,
+    /// Median over the whole-grid zone's accepted cells of its cycle-time increase.
+    pub whole_grid_median_cycle_time_increase: Option<f64>,
+    /// Median of the rows' `ratio_to_whole_grid`.
+    pub median_ratio_to_whole_grid: Option<f64>,
+    /// Accepted cells whose proposal costs less than the whole-grid zone.
+    pub cheaper_than_whole_grid: usize,
+    /// Accepted cells left at the whole-grid zone's cost.
+    pub at_whole_grid_cost: usize,
+    /// Cells with an engineer's file, and how many of them the proposal is accepted
+    /// and cheaper than it.
+    pub with_engineer_file: usize,
+    pub cheaper_than_engineer: usize,
     /// In how many cells each check fails.
     pub failing_checks: BTreeMap<&'static str, usize>,
 }
@@ -154,7 +209,8 @@ pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Erro
     for p in &paths {
         // Each proposal (scenes, reports) is dropped after its row: a folder of many
         // cells needs the memory of one.
-        cells.push(CellResult::of(p, &propose(p, options)?));
+        let options = ProposeOptions { against: crate::propose::engineer_file_beside(p), ..options.clone() };
+        cells.push(CellResult::of(p, &propose(p, &options)?));
     }
     let accepted: Vec<&CellResult> = cells.iter().filter(|c| c.accepted).collect();
     let of_accepted = |f: fn(&CellResult) -> f64| median(accepted.iter().map(|c| f(c)).collect());
@@ -168,10 +224,7 @@ pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Erro
         cells: cells.len(),
         accepted: accepted.len(),
         acceptance_rate: accepted.len() as f64 / cells.len() as f64,
-        budget_s: match &options.proposer {
-            Proposer::Search(cem) => Some(cem.budget.as_secs_f64()),
-            Proposer::Policy(_) => None,
-        },
+        budget_s: options.budget.as_secs_f64(),
         model: match &options.proposer {
             Proposer::Search(_) => None,
             Proposer::Policy(p) => Some(shown_path(&p.model)),
@@ -183,8 +236,23 @@ pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Erro
         median_wall_s: median(cells.iter().map(|c| c.wall_s).collect()),
         median_first_accepted_s: median(cells.iter().filter_map(|c| c.first_accepted_s).collect()),
         median_cycle_time_increase: of_accepted(|c| c.cycle_time_increase),
-        median_haa_loss: of_accepted(|c| c.haa_loss),
+        median_floor_lost: of_accepted(|c| c.floor_lost),
         median_tcp_volume_time: of_accepted(|c| c.tcp_volume_time),
+        whole_grid_accepted: cells.iter().filter(|c| c.whole_grid_zone.accepted).count(),
+        whole_grid_median_cycle_time_increase: median(
+            cells.iter().filter(|c| c.whole_grid_zone.accepted).map(|c| c.whole_grid_zone.cycle_time_increase).collect(),
+        ),
+        median_ratio_to_whole_grid: median(cells.iter().filter_map(|c| c.ratio_to_whole_grid).collect()),
+        cheaper_than_whole_grid: accepted
+            .iter()
+            .filter(|c| !c.whole_grid_zone.accepted || c.cost < c.whole_grid_zone.cost - crate::cost::COST_EPSILON)
+            .count(),
+        at_whole_grid_cost: cells.iter().filter(|c| c.at_whole_grid_cost).count(),
+        with_engineer_file: cells.iter().filter(|c| c.engineer.is_some()).count(),
+        cheaper_than_engineer: accepted
+            .iter()
+            .filter(|c| c.engineer.is_some_and(|e| !e.accepted || c.cost < e.cost - crate::cost::COST_EPSILON))
+            .count(),
         failing_checks,
     };
     Ok(EvalReport { summary, cells })
@@ -202,9 +270,12 @@ fn rows(r: &EvalReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
         "failing checks",
         "residual risk",
         "reward",
-        "accessible floor lost",
+        "floor lost",
         "cycle time",
         "zone volume × time (m³·s)",
+        "cost",
+        "whole-grid zone: cycle time, cost",
+        "cycle time ÷ whole-grid's",
         "first accepted (s)",
         "wall time (s)",
     ];
@@ -218,9 +289,20 @@ fn rows(r: &EvalReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
                 if c.failing_checks.is_empty() { "–".into() } else { c.failing_checks.join(", ") },
                 format!("{} ({} unacceptable)", c.max_risk, c.unacceptable),
                 fixed(c.reward, 3),
-                format!("{} %", fixed(c.haa_loss * 100.0, 1)),
+                format!("{} %", fixed(c.floor_lost * 100.0, 1)),
                 format!("{} %", signed(c.cycle_time_increase * 100.0, 1)),
                 fixed(c.tcp_volume_time, 3),
+                fixed(c.cost, 3),
+                if c.whole_grid_zone.accepted {
+                    format!(
+                        "{} %, {}",
+                        signed(c.whole_grid_zone.cycle_time_increase * 100.0, 1),
+                        fixed(c.whole_grid_zone.cost, 3)
+                    )
+                } else {
+                    "not accepted".into()
+                },
+                opt(c.ratio_to_whole_grid, |r| fixed(r, 2)),
                 opt(c.first_accepted_s, |t| fixed(t, 2)),
                 fixed(c.wall_s, 2),
             ]
@@ -241,14 +323,31 @@ fn summary_lines(s: &EvalSummary) -> Vec<String> {
             s.seed
         ),
         format!(
-            "Medians: wall time {} s per cell; first accepted proposal after {} s; over accepted cells: cycle time {}, accessible floor lost {}, zone volume × time {} m³·s.",
+            "Medians: wall time {} s per cell; first accepted proposal after {} s; over accepted cells: cycle time {}, floor lost {}, zone volume × time {} m³·s.",
             opt(s.median_wall_s, |v| fixed(v, 2)),
             opt(s.median_first_accepted_s, |v| fixed(v, 2)),
             opt(s.median_cycle_time_increase, |v| format!("{} %", signed(v * 100.0, 1))),
-            opt(s.median_haa_loss, |v| format!("{} %", fixed(v * 100.0, 1))),
+            opt(s.median_floor_lost, |v| format!("{} %", fixed(v * 100.0, 1))),
             opt(s.median_tcp_volume_time, |v| fixed(v, 3))
         ),
+        format!(
+            "Baseline, one TCP zone over the whole grid: accepted on {} of {}, median cycle time {}. The proposal is \
+             cheaper on {} of the accepted cells and left at its cost on {}; median cycle time ÷ the zone's {}.",
+            s.whole_grid_accepted,
+            s.cells,
+            opt(s.whole_grid_median_cycle_time_increase, |v| format!("{} %", signed(v * 100.0, 1))),
+            s.cheaper_than_whole_grid,
+            s.at_whole_grid_cost,
+            opt(s.median_ratio_to_whole_grid, |v| fixed(v, 2))
+        ),
     ];
+    if s.with_engineer_file > 0 {
+        lines.push(format!(
+            "Engineer's files (measures.yaml beside the cell) on {}: the proposal is accepted and cheaper on {}.",
+            count(s.with_engineer_file, "cell", "cells"),
+            s.cheaper_than_engineer
+        ));
+    }
     if !s.failing_checks.is_empty() {
         let failing: Vec<String> =
             s.failing_checks.iter().map(|(id, n)| format!("{id} in {}", count(*n, "cell", "cells"))).collect();
@@ -259,10 +358,10 @@ fn summary_lines(s: &EvalSummary) -> Vec<String> {
 
 /// How the proposals were made, for the summary line.
 fn proposer_words(s: &EvalSummary) -> String {
-    match (&s.model, s.budget_s) {
-        (Some(model), _) => format!("by the policy {model}"),
-        (None, Some(budget)) => format!("with a search budget of {} s per cell", crate::text::number(budget)),
-        (None, None) => String::new(),
+    let budget = crate::text::number(s.budget_s);
+    match &s.model {
+        Some(model) => format!("by the policy {model} with a budget of {budget} s per cell"),
+        None => format!("by search with a budget of {budget} s per cell"),
     }
 }
 

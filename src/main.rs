@@ -78,6 +78,15 @@ enum Command {
         /// The measures file to verify.
         #[arg(long, value_name = "FILE")]
         measures: PathBuf,
+        /// Also check the verdict at finer sampling: twice the frames, half the grid
+        /// cell, twice the surface points, each alone and all together. Exits 1 when
+        /// the verdict or any check changes.
+        #[arg(long)]
+        refine: bool,
+        /// Cost weights over the cell file's `cost:`, e.g. `floor=2,measure=0.05`
+        /// (keys cycle_time, floor, measure, zone_volume_time).
+        #[arg(long, value_name = "KEY=VALUE,...")]
+        cost: Option<String>,
         /// Report format: `table` for people, `json` for programs, `md` for a design checklist.
         #[arg(long, value_enum, default_value_t = Format::Table)]
         format: Format,
@@ -87,10 +96,13 @@ enum Command {
     },
     /// Propose prevention measures: a trained policy (or, with --search, a search)
     /// proposes fences, light curtains and TCP speed zones that make every risk
-    /// acceptable; they are verified at the cell's own resolution as `verify` would, and
-    /// the cell is reported before and after. Exits 0 when the
-    /// proposal is accepted, 1 when none is (the best found is reported with what still
-    /// fails; 2 for invalid input, 3 for a runtime failure).
+    /// acceptable; polish then makes them as cheap as it can (cycle time, floor,
+    /// measures). The proposal is verified at the cell's own resolution as `verify`
+    /// would and at finer sampling (`verify --refine`), costed beside one speed zone
+    /// over the whole grid and the engineer's own file, and the cell is reported before
+    /// and after with the reason for each measure. Exits 0 when the proposal is
+    /// accepted, 1 when none is (the best found is reported with what still fails; 2
+    /// for invalid input, 3 for a runtime failure).
     #[command(after_help = EXIT_CODES_HELP)]
     Propose {
         /// The workstation's cell file (YAML, schema version 1).
@@ -244,10 +256,26 @@ struct ProposerArgs {
     /// Propose by search instead of a trained model: `cem`, the cross-entropy method.
     #[arg(long, value_enum, value_name = "METHOD")]
     search: Option<SearchMethod>,
-    /// Seconds the search may run per cell (loading and the final verification come on
-    /// top) [default: 20].
+    /// Seconds per cell for the proposer, polish and the verifications (loading the
+    /// cell comes on top) [default: 5 with a policy, 20 with --search].
     #[arg(long, value_name = "SECONDS")]
     budget: Option<f64>,
+    /// Report up to N accepted proposals on the cost frontier (least cost, most floor,
+    /// least cycle time, fewest measures) [default: 1].
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    alternatives: usize,
+    /// The engineer's own measures file, costed beside the proposal [default:
+    /// measures.yaml beside the cell file, when there is one].
+    #[arg(long, value_name = "FILE")]
+    against: Option<PathBuf>,
+    /// Cost weights over the cell file's `cost:`, e.g. `floor=2,measure=0.05` (keys
+    /// cycle_time, floor, measure, zone_volume_time).
+    #[arg(long, value_name = "KEY=VALUE,...")]
+    cost: Option<String>,
+    /// Most sets of measures each polish run tries, at each resolution: with a budget
+    /// that does not run out first, the same proposal on every machine [default: 5000].
+    #[arg(long, value_name = "N")]
+    polish_moves: Option<usize>,
     /// Seed of the search or of the policy's sampled rollouts: the same seed gives the
     /// same proposal (for the search: for the same iterations).
     #[arg(long, value_name = "S", default_value_t = 0)]
@@ -261,8 +289,10 @@ enum SearchMethod {
 
 /// The longest search budget accepted, s: a day; more is a typo of units.
 const MAX_BUDGET_S: f64 = 86_400.0;
-/// The search budget when none is given, s.
-const DEFAULT_BUDGET_S: f64 = 20.0;
+/// The search's budget when none is given, s.
+const DEFAULT_SEARCH_BUDGET_S: f64 = 20.0;
+/// The policy's budget (rollouts, polish, verification) when none is given, s.
+const DEFAULT_POLICY_BUDGET_S: f64 = 5.0;
 /// Sampled rollouts of the policy when none are asked for.
 const DEFAULT_SAMPLES: usize = 16;
 /// Where the shipped policy lies in a checkout.
@@ -270,7 +300,13 @@ const DEFAULT_MODEL: &str = "models/policy.onnx";
 
 impl ProposerArgs {
     fn options(&self) -> Result<riskrl::propose::ProposeOptions, Error> {
-        use riskrl::propose::{PolicyConfig, ProposeOptions, Proposer};
+        use riskrl::propose::{MAX_ALTERNATIVES, PolicyConfig, ProposeOptions, Proposer};
+        if self.polish_moves.is_some_and(|n| n > riskrl::propose::MAX_POLISH_EVALUATIONS) {
+            return Err(usage_error(
+                "--polish-moves",
+                format!("at most {} sets per polish run", riskrl::propose::MAX_POLISH_EVALUATIONS),
+            ));
+        }
         // Checked here rather than by clap: its refusals run over several lines.
         if self.search.is_some() && self.model.is_some() {
             return Err(usage_error("--model", "give either --model or --search, not both".into()));
@@ -281,25 +317,17 @@ impl ProposerArgs {
                 "sets the policy's rollouts; the search (--search) has --budget".into(),
             ));
         }
-        if self.search.is_none() && self.budget.is_some() {
-            return Err(usage_error("--budget", "limits the search (--search cem); the policy needs no budget".into()));
+        if !(1..=MAX_ALTERNATIVES).contains(&self.alternatives) {
+            return Err(usage_error(
+                "--alternatives",
+                format!("asks for 1 to {MAX_ALTERNATIVES} proposals; got {}", self.alternatives),
+            ));
         }
-        if self.search.is_none() {
-            let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
-            if samples > riskrl::onnx::rollouts::MAX_SAMPLES {
-                return Err(usage_error(
-                    "--samples",
-                    format!("at most {} sampled rollouts; got {samples}", riskrl::onnx::rollouts::MAX_SAMPLES),
-                ));
-            }
-            let model = match &self.model {
-                Some(m) => m.clone(),
-                None => default_model()?,
-            };
-            let config = PolicyConfig { model, samples, seed: self.seed };
-            return Ok(ProposeOptions { proposer: Proposer::Policy(config), progress: false });
+        if let Some(text) = &self.cost {
+            riskrl::cost::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
         }
-        let budget = self.budget.unwrap_or(DEFAULT_BUDGET_S);
+        let default_budget = if self.search.is_some() { DEFAULT_SEARCH_BUDGET_S } else { DEFAULT_POLICY_BUDGET_S };
+        let budget = self.budget.unwrap_or(default_budget);
         if !(budget > 0.0 && budget <= MAX_BUDGET_S) {
             return Err(usage_error(
                 "--budget",
@@ -309,12 +337,29 @@ impl ProposerArgs {
                 ),
             ));
         }
-        let cem = riskrl::search::cem::CemConfig {
-            budget: std::time::Duration::from_secs_f64(budget),
-            seed: self.seed,
-            ..Default::default()
+        let proposer = if self.search.is_none() {
+            let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
+            if samples > riskrl::propose::policy::MAX_SAMPLES {
+                return Err(usage_error(
+                    "--samples",
+                    format!("at most {} sampled rollouts; got {samples}", riskrl::propose::policy::MAX_SAMPLES),
+                ));
+            }
+            let model = match &self.model {
+                Some(m) => m.clone(),
+                None => default_model()?,
+            };
+            Proposer::Policy(PolicyConfig { model, samples, seed: self.seed })
+        } else {
+            Proposer::Search(riskrl::propose::cem::CemConfig { seed: self.seed, ..Default::default() })
         };
-        Ok(ProposeOptions { proposer: Proposer::Search(cem), progress: true })
+        let mut options = ProposeOptions::new(proposer, std::time::Duration::from_secs_f64(budget));
+        options.progress = self.search.is_some();
+        options.alternatives = self.alternatives;
+        options.against = self.against.clone();
+        options.cost = self.cost.clone();
+        options.polish_moves = self.polish_moves.unwrap_or(riskrl::propose::MAX_POLISH_EVALUATIONS);
+        Ok(options)
     }
 }
 
@@ -371,10 +416,11 @@ fn run(cli: Cli) -> Result<i32, Error> {
             Ok(EXIT_OK)
         }
         Command::Assess { cell, measures, format, svg } => {
-            assess_command(&cell, measures.as_deref(), format, svg.as_deref())
+            assess_command(&cell, measures.as_deref(), &VerifyExtras::default(), format, svg.as_deref())
         }
-        Command::Verify { cell, measures, format, svg } => {
-            assess_command(&cell, Some(&measures), format, svg.as_deref())
+        Command::Verify { cell, measures, refine, cost, format, svg } => {
+            let extras = VerifyExtras { refine, cost };
+            assess_command(&cell, Some(&measures), &extras, format, svg.as_deref())
         }
         Command::Propose { cell, proposer, out, format, svg } => {
             propose_command(&cell, &proposer, out.as_deref(), format, svg.as_deref())
@@ -394,14 +440,49 @@ fn run(cli: Cli) -> Result<i32, Error> {
     }
 }
 
+/// What `verify` adds to `assess --measures`.
+#[derive(Default)]
+struct VerifyExtras {
+    /// Run the refined check.
+    refine: bool,
+    /// `--cost` weights.
+    cost: Option<String>,
+}
+
+/// The JSON of `verify`: the report, the reason for each measure and the refined check.
+#[derive(serde::Serialize)]
+struct VerifyJson<'a> {
+    #[serde(flatten)]
+    report: &'a Report,
+    reasons: &'a [riskrl::reasons::MeasureReason],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    refined: Option<&'a riskrl::refine::RefinedCheck>,
+}
+
 /// `assess` and `verify`: the cell's risks, with the measures if given.
-fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Option<&Path>) -> Result<i32, Error> {
+fn assess_command(
+    cell_path: &Path,
+    measures: Option<&Path>,
+    extras: &VerifyExtras,
+    format: Format,
+    svg: Option<&Path>,
+) -> Result<i32, Error> {
     // A folder typo in the output path is found before minutes of assessment.
     if let Some(path) = svg {
         check_output_folder(path, "--svg")?;
     }
-    let cell = Cell::load(cell)?;
+    if let Some(text) = &extras.cost {
+        riskrl::cost::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
+    }
+    let mut cell = Cell::load(cell_path)?;
+    if let Some(text) = &extras.cost {
+        cell.file.cost =
+            cell.file.cost.with_overrides(text).map_err(|why| InputError::new(cell_path, "cost", why))?;
+    }
     let scene = Scene::build(&cell)?;
+    // The refined cells are built before the assessment: a refinement over the cell's
+    // budget is refused before the work.
+    let refiner = if extras.refine { Some(riskrl::refine::Refiner::new(&cell, &scene.robot)?) } else { None };
     let measures = match measures {
         Some(m) => Some(load_measures(m, &cell)?),
         None => None,
@@ -416,11 +497,33 @@ fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Opt
         }
         None => (Report::new(&cell, &scene, &model, &baseline, &before), None),
     };
+    let reasons = match &after {
+        Some((_, list)) => riskrl::reasons::reasons(&cell, &scene, &model, &before, list, &report),
+        None => Vec::new(),
+    };
+    let refined = match (&refiner, &after) {
+        (Some(r), Some((_, list))) => Some(r.check(list, &report)),
+        _ => None,
+    };
     // Everything is rendered before anything is written: no partial output.
+    let listed: Vec<riskrl::measures::Measure> = after.as_ref().map(|(_, l)| l.to_vec()).unwrap_or_default();
+    let mut lines = riskrl::reasons::lines(&reasons, &listed);
+    if let Some(r) = &refined {
+        lines.extend(r.lines());
+    }
     let text = match format {
-        Format::Table => render_table(&report),
-        Format::Json => to_json(&report)? + "\n",
-        Format::Md => render_markdown(&report, &cell, &model),
+        Format::Table => render_table(&report) + &lines.iter().map(|l| format!("{l}\n")).collect::<String>(),
+        Format::Json => {
+            to_json(&VerifyJson { report: &report, reasons: &reasons, refined: refined.as_ref() })? + "\n"
+        }
+        Format::Md => {
+            let mut md = render_markdown(&report, &cell, &model);
+            md.push_str(&riskrl::reasons::markdown(&reasons, &listed));
+            if let Some(r) = &refined {
+                md.push_str(&format!("\n## Refined check\n\n{}\n", r.lines().join("\n")));
+            }
+            md
+        }
     };
     if let Some(path) = svg {
         let picture = match &after {
@@ -432,7 +535,8 @@ fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Opt
         write_output(path, "--svg", &picture)?;
     }
     print!("{text}");
-    Ok(if report.summary.accepted { EXIT_OK } else { EXIT_UNACCEPTABLE })
+    let holds = refined.as_ref().is_none_or(|r| r.holds);
+    Ok(if report.summary.accepted && holds { EXIT_OK } else { EXIT_UNACCEPTABLE })
 }
 
 /// `propose`: measures by search, verified at the cell's own resolution.
@@ -455,11 +559,20 @@ fn propose_command(
     }
     let p = riskrl::propose::propose(cell, &options)?;
     let a = &p.assessed;
-    let lines = p.proposer_lines().join("\n");
+    let mut proposer_lines = p.proposer_lines();
+    proposer_lines.extend(p.polish_lines());
+    let lines = proposer_lines.join("\n");
+    let why = riskrl::reasons::lines(&p.reasons, &p.measures);
+    let why: String = why.iter().map(|l| format!("{l}\n")).collect();
     let text = match format {
-        Format::Table => format!("{}{lines}\n", render_table(&p.report)),
+        Format::Table => format!("{}{why}{}{lines}\n", render_table(&p.report), p.cost_table()),
         Format::Json => to_json(&p.json())? + "\n",
-        Format::Md => format!("{}\n## Proposer\n\n{lines}\n", render_markdown(&p.report, &a.cell, &a.model)),
+        Format::Md => format!(
+            "{}{}\n## Cost against the baselines\n\n{}\n## Proposer\n\n{lines}\n",
+            render_markdown(&p.report, &a.cell, &a.model),
+            riskrl::reasons::markdown(&p.reasons, &p.measures),
+            p.cost_markdown()
+        ),
     };
     if let riskrl::propose::ProposerInfo::Policy { warning: Some(w), .. } = &p.proposer {
         eprintln!("riskrl: warning: {w}");
@@ -546,9 +659,7 @@ fn eval_command(dir: &Path, proposer: &ProposerArgs, format: Format, svg: Option
     if let Some(path) = svg {
         let times: Vec<Option<f64>> = report.cells.iter().map(|c| c.first_accepted_s).collect();
         let title = shown_path(dir);
-        // The policy has no budget: the axis runs to the slowest cell.
-        let axis_s =
-            report.summary.budget_s.unwrap_or_else(|| report.cells.iter().map(|c| c.wall_s).fold(0.0, f64::max));
+        let axis_s = report.summary.budget_s;
         write_output(path, "--svg", &riskrl::svg::acceptance_vs_budget(&title, &times, axis_s))?;
     }
     print!("{text}");

@@ -41,7 +41,7 @@ pub struct DetectionBarrier {
 
 /// An axis-aligned TCP speed-monitoring zone (m), active during `active` (s) or the
 /// whole cycle.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TcpZone {
     #[serde(rename = "min")]
@@ -125,25 +125,30 @@ pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputErro
     for (i, m) in file.measures.iter().enumerate() {
         validate_measure(m, cell).map_err(|(key, msg)| InputError::new(path, format!("measures[{i}].{key}"), msg))?;
     }
-    if file.measures.len() > MAX_MEASURES {
-        return Err(InputError::new(
-            path,
-            "measures",
-            format!("{} measures is over the limit of {MAX_MEASURES} for one file", file.measures.len()),
-        ));
+    set_limits(&file.measures, cell).map_err(|msg| InputError::new(path, "measures", msg))?;
+    Ok(file.measures)
+}
+
+/// Checks the size of a whole set: at most `MAX_MEASURES`, and no more TCP zones than
+/// the cell's safety controller takes.
+pub fn set_limits(measures: &[Measure], cell: &Cell) -> Result<(), String> {
+    if measures.len() > MAX_MEASURES {
+        return Err(format!("{} measures is over the limit of {MAX_MEASURES} for one file", measures.len()));
     }
-    let zones = file.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
+    let zones = measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
     let max_zones = cell.file.measures.tcp_zone.max_zones;
     if zones > max_zones {
-        return Err(InputError::new(
-            path,
-            "measures",
-            format!(
-                "{zones} TCP zones, but the safety controller takes {max_zones} (`measures.tcp_zone.max_zones` of the cell)"
-            ),
+        return Err(format!(
+            "{zones} TCP zones, but the safety controller takes {max_zones} (`measures.tcp_zone.max_zones` of the cell)"
         ));
     }
-    Ok(file.measures)
+    Ok(())
+}
+
+/// Every measure valid (`validate_measure`) and the set within `set_limits`: what
+/// `load_measures` would accept from a file.
+pub fn valid_set(measures: &[Measure], cell: &Cell) -> bool {
+    measures.iter().all(|m| validate_measure(m, cell).is_ok()) && set_limits(measures, cell).is_ok()
 }
 
 /// Checks one measure against the cell's grid, cycle and device limits; the error is

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::body::BodyRegion;
 use crate::cell::{BiomechanicalLimits, Cell};
+use crate::cost::Cost;
 use crate::grids::BitGrid;
 use crate::limits::ContactType;
 use crate::measures::{Applied, Measure, MeasureEntry};
@@ -72,6 +73,9 @@ pub struct Report {
     /// The summary without measures, when measures were assessed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub before: Option<Summary>,
+    /// What the measures cost (`crate::cost`), when measures were assessed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cost: Option<Cost>,
     pub hazards: Vec<HazardEntry>,
     pub measures: Vec<MeasureEntry>,
     pub checks: Vec<Check>,
@@ -97,6 +101,14 @@ impl Report {
         before: &Assessment,
     ) -> Report {
         let baseline = Conditions::baseline(cell, scene);
+        let cost = Cost::of(
+            &cell.file.cost,
+            scene,
+            before,
+            &applied.assessment,
+            measures.len(),
+            applied.tcp_volume_time(),
+        );
         let before = Report::new(cell, scene, model, &baseline, before).summary;
         let checks = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio);
         let mut r = Report::with_volume(
@@ -109,6 +121,7 @@ impl Report {
             applied.tcp_volume_time(),
         );
         r.before = Some(before);
+        r.cost = Some(cost);
         r.measures = applied.entries(measures);
         r.notes.extend(windowed_curtain_notes(scene, measures));
         r
@@ -170,12 +183,7 @@ impl Report {
             mhaa_check(model, scene, a),
         ];
         checks.extend(extra_checks);
-        let free = scene.wc.len() - scene.wc.count();
-        let haa_fraction = if free == 0 {
-            0.0
-        } else {
-            a.haa.iter().map(|h| h.count() as f64 / free as f64).sum::<f64>() / a.haa.len() as f64
-        };
+        let haa_fraction = crate::cost::haa_fraction(scene, a);
         let ct = cycle_time_s(scene, &a.speed_ratio);
         let ct0 = cycle_time_s(scene, &vec![1.0; scene.frames()]);
         let accepted = checks.iter().all(|c| c.passed);
@@ -193,6 +201,7 @@ impl Report {
                 tcp_volume_time,
             },
             before: None,
+            cost: None,
             notes: assessment_notes(scene, model, a, &hazards),
             hazards,
             measures: Vec::new(),
@@ -374,6 +383,9 @@ pub fn render_table(r: &Report) -> String {
         }
     }
     out.push_str(&format!("{t}\n"));
+    if let Some(c) = &r.cost {
+        out.push_str(&format!("Cost of the measures ({}): {}.\n", COST_WEIGHTS_DOC, c.describe()));
+    }
     let mut t = Table::new();
     t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Check", "result", "detail"]);
     for c in &r.checks {
@@ -388,6 +400,9 @@ pub fn render_table(r: &Report) -> String {
     }
     out
 }
+
+/// Where the cost's weights are explained, for the line that prints a cost.
+const COST_WEIGHTS_DOC: &str = "weights: cell file `cost:`, docs/risk-model.md";
 
 /// The Markdown report for a design checklist.
 pub fn render_markdown(r: &Report, cell: &Cell, model: &RiskModel) -> String {

@@ -24,3 +24,30 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 }
+
+impl SplitMix64 {
+    /// A standard normal draw (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.next_f64().max(f64::MIN_POSITIVE);
+        let u2 = self.next_f64();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// An index drawn with probability proportional to `weights[i]` among the allowed
+    /// ones (`allowed[i]`); `None` when no index is allowed.
+    pub fn categorical(&mut self, weights: &[f64], allowed: &[bool]) -> Option<usize> {
+        let valid = || (0..weights.len()).filter(|&i| allowed[i]);
+        let total: f64 = valid().map(|i| weights[i]).sum();
+        let mut u = self.next_f64() * total;
+        let mut last = None;
+        for i in valid() {
+            last = Some(i);
+            if u < weights[i] {
+                return last;
+            }
+            u -= weights[i];
+        }
+        // Rounding left u just above the last allowed index's share.
+        last
+    }
+}

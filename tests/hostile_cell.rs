@@ -110,7 +110,36 @@ fn cases() -> Vec<Case> {
     let curtain = "  - detection_barrier: { points: [[-1.5, 0.7], [1.5, 0.7]], active: ";
     let header_10mb = format!("time,{}\n0.0,1\n1.0,2\n", "j".repeat(10 * 1024 * 1024));
     let bad_field = format!("{}\n0.0,{},1,1,1,1,1\n", csv_text().lines().next().unwrap(), "x".repeat(5000));
+    let reward = "reward: { alpha_po: 5.0, cost: 0.5, success_bonus: 1.0, invalid_penalty: 0.1 }";
     vec![
+        // The cost's weights and the reward's coefficients: bounded, finite, not all zero.
+        cell_case(
+            "a cost weight of 1e308",
+            format!("{cell}cost: {{ floor: 1e308 }}\n"),
+            &["cost.floor", "lies in", "1e308"],
+        ),
+        cell_case("a negative cost weight", format!("{cell}cost: {{ measure: -1 }}\n"), &["cost.measure", "lies in"]),
+        cell_case(
+            "every cost weight zero",
+            format!("{cell}cost: {{ cycle_time: 0, floor: 0, measure: 0, zone_volume_time: 0 }}\n"),
+            &["cost.cycle_time", "above 0"],
+        ),
+        cell_case("an unknown cost weight", format!("{cell}cost: {{ speed: 1 }}\n"), &["cost", "speed"]),
+        cell_case(
+            "a reward weight of 1e308",
+            edit(&cell, reward, "reward: { alpha_po: 1e308 }"),
+            &["reward.alpha_po", "lies in", "1e308"],
+        ),
+        cell_case(
+            "a negative success bonus",
+            edit(&cell, reward, "reward: { success_bonus: -1 }"),
+            &["reward.success_bonus", "lies in"],
+        ),
+        cell_case(
+            "a reward key of the old schema",
+            edit(&cell, reward, "reward: { beta: 0.1 }"),
+            &["reward", "beta"],
+        ),
         // Item 1: measure windows must lie within the cycle [0, 7.2] s.
         measures_case(
             "zone window starting before the cycle",

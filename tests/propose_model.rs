@@ -99,14 +99,31 @@ fn policy_proposal_passes_fresh_verify(name: &str) {
     assert!(picture.contains("with the proposed measures"));
     let (code, stdout, stderr, _) = run(&["verify", &cell, "--measures", &out], &[], PROPOSE_LIMIT);
     assert_eq!(code, Some(0), "{name}: fresh verify refused the written measures\n{stderr}\n{stdout}");
-    // Every measure written is needed: without any one of them the cell is not accepted.
+    // Every measure written pays for itself: without any one of them the cell is not
+    // accepted, or it costs more (a zone's ratio is solved again without a fence).
     let assessed = riskrl::propose::AssessedCell::load(&example(name)).unwrap();
     let measures = riskrl::measures::load_measures(Path::new(&out), &assessed.cell).unwrap();
+    let with_all = assessed.verify(&measures).1.cost.unwrap().total;
     for i in 0..measures.len() {
         let mut without = measures.clone();
         without.remove(i);
-        assert!(!assessed.verify(&without).1.summary.accepted, "{name}: measure {i} of {out} is not needed");
+        let (_, r) = assessed.verify(&without);
+        assert!(
+            !r.summary.accepted || r.cost.unwrap().total > with_all,
+            "{name}: measure {i} of {out} is neither needed nor cheaper to keep"
+        );
     }
+    // The proposal is costed beside both baselines, and is no dearer than the
+    // whole-grid zone (a start of polish, which never raises the cost). Against the
+    // engineer's file the budget decides: the benchmark measures that.
+    let cost = json["cost"]["total"].as_f64().unwrap();
+    let baselines = json["baselines"].as_array().unwrap();
+    let names: Vec<&str> = baselines.iter().map(|b| b["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["whole_grid_zone", "engineer"], "{baselines:?}");
+    assert_eq!(baselines[0]["accepted"], true);
+    assert!(cost <= baselines[0]["cost"]["total"].as_f64().unwrap() + 1e-9, "{name}: dearer than the whole-grid zone");
+    assert_eq!(json["refined"]["holds"], true);
+    assert_eq!(json["reasons"].as_array().unwrap().len(), measures.len());
 }
 
 #[test]
@@ -123,10 +140,13 @@ fn policy_proposal_for_direct_collaboration_passes_fresh_verify() {
 fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
     let cell = s(&example("workspace-sharing"));
     let model = s(&shipped_model());
-    let args = ["propose", &cell, "--model", &model, "--samples", "4", "--seed", "7"];
+    // Polish bounded by moves, not by the clock: the same result on any machine.
+    let args =
+        ["propose", &cell, "--model", &model, "--samples", "4", "--seed", "7", "--polish-moves", "20", "--budget", "300"];
     let (a, b) = (run(&args, &[], PROPOSE_LIMIT), run(&args, &[], PROPOSE_LIMIT));
     let measures = |table: &str| {
-        table.lines().filter(|l| l.contains("barrier") || l.contains("zone")).map(String::from).collect::<Vec<_>>()
+        let rows = table.lines().filter(|l| l.starts_with('│') && (l.contains("barrier") || l.contains("zone")));
+        rows.map(String::from).collect::<Vec<_>>()
     };
     assert_eq!(measures(&a.1), measures(&b.1), "{}\n{}", a.1, b.1);
     assert!(a.1.contains("Proposer: policy") && a.1.contains("5 rollouts"), "{}", a.1);
@@ -149,7 +169,7 @@ fn eval_takes_the_policy() {
     let json: serde_json::Value = serde_json::from_str(&stdout).expect("eval JSON");
     assert_eq!(json["summary"]["cells"], 2);
     assert!(json["summary"]["model"].as_str().unwrap().ends_with("policy.onnx"));
-    assert!(json["summary"].get("budget_s").is_none(), "the policy has no budget");
+    assert_eq!(json["summary"]["budget_s"], 5.0, "the policy's default budget");
     assert_eq!(json["cells"][0]["assessments"], 17, "the deterministic rollout and 16 samples");
     // A cell the policy cannot read is refused before the first proposal.
     variant_of("tiny-aisle", &cells, "tiny-aisle.yaml", |t| t);

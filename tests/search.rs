@@ -11,7 +11,7 @@ use riskrl::cell::Cell;
 use riskrl::env::EnvConfig;
 use riskrl::measures::load_measures;
 use riskrl::propose::{ProposeOptions, Proposer, file_form, measures_file_text, propose};
-use riskrl::search::cem::CemConfig;
+use riskrl::propose::cem::CemConfig;
 
 /// Catches hangs only: a refusal takes milliseconds.
 const HANG_LIMIT: Duration = Duration::from_secs(10);
@@ -83,7 +83,9 @@ fn small_search(seed: u64) -> ProposeOptions {
         env: EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 },
         ..Default::default()
     };
-    ProposeOptions { proposer: Proposer::Search(cem), progress: false }
+    let mut options = ProposeOptions::new(Proposer::Search(cem), Duration::from_secs(600));
+    options.polish_moves = 10;
+    options
 }
 
 #[test]
@@ -174,8 +176,12 @@ fn eval_on_a_small_folder_gives_well_formed_json_and_a_plot() {
             "failing_checks",
             "max_risk",
             "reward",
-            "haa_loss",
+            "floor_lost",
             "cycle_time_increase",
+            "cost",
+            "whole_grid_zone",
+            "ratio_to_whole_grid",
+            "at_whole_grid_cost",
             "tcp_volume_time",
             "wall_s",
             "first_accepted_s",
@@ -207,7 +213,17 @@ fn bad_usage_is_refused_in_one_line() {
     let (empty, broken) = (s(&empty), s(&broken));
     let cem = ["--search", "cem"];
     let cases: Vec<(&str, Vec<&str>, &[&str])> = vec![
-        ("a budget without search", vec!["propose", &cell, "--budget", "5"], &["--budget", "--search cem"]),
+        ("no alternatives", vec!["propose", &cell, "--alternatives", "0"], &["--alternatives", "1 to 4"]),
+        ("too many alternatives", vec!["propose", &cell, "--alternatives", "9"], &["--alternatives", "1 to 4"]),
+        ("an unknown cost weight", vec!["propose", &cell, "--cost", "speed=1"], &["--cost", "unknown cost weight"]),
+        ("a huge cost weight", vec!["propose", &cell, "--cost", "floor=1e308"], &["--cost", "lies in"]),
+        ("a cost without a value", vec!["propose", &cell, "--cost", "floor"], &["--cost", "KEY=VALUE"]),
+        ("too many polish moves", vec!["propose", &cell, "--polish-moves", "99999"], &["--polish-moves", "at most"]),
+        (
+            "an engineer's file that is missing",
+            vec!["propose", &cell, "--against", &nowhere],
+            &["m.yaml", "cannot read"],
+        ),
         (
             "a model and a search",
             [&["propose", &cell, "--model", "p.onnx"][..], &cem].concat(),
@@ -228,7 +244,6 @@ fn bad_usage_is_refused_in_one_line() {
         ),
         ("out is the cell", [&["propose", &cell, "--out", &cell][..], &cem].concat(), &["--out", "cell file itself"]),
         ("cell missing", [&["propose", "nope.yaml"][..], &cem].concat(), &["nope.yaml", "cannot read"]),
-        ("eval with a budget but no search", vec!["eval", &empty, "--budget", "3"], &["--budget", "--search cem"]),
         ("eval of an empty folder", [&["eval", &empty][..], &cem].concat(), &["empty", "no cell files"]),
         ("eval of a file", [&["eval", &cell][..], &cem].concat(), &["cell.yaml", "not a folder"]),
         ("eval with a broken cell", [&["eval", &broken][..], &cem].concat(), &["b.yaml", "robot.payload"]),

@@ -81,12 +81,6 @@ pub fn observe_one(env: &Env, sizes: [usize; 4], obs: &mut [f32], type_mask: &mu
     }
 }
 
-/// The action the learner chose, as the environment takes it (the environment clips
-/// the parameters to [-1, 1]).
-pub fn action(kind: usize, params: &[f32]) -> Action {
-    Action { kind: ActionType::ALL[kind], p: [params[0], params[1], params[2]] }
-}
-
 /// The environment's step as the learner's outcome: the `max_actions` limit is a
 /// termination (see the module comment).
 pub fn outcome(step: &Step) -> Outcome {
@@ -123,7 +117,7 @@ impl VecEnvironment for RiskVecEnv {
 
     fn step(&mut self, kinds: &[usize], params: &[f32], out: &mut [Outcome], _final_obs: &mut [f32]) {
         for (i, a) in self.actions.iter_mut().enumerate() {
-            *a = action(kinds[i], &params[i * PARAMS..(i + 1) * PARAMS]);
+            *a = Action::decode(kinds[i], &params[i * PARAMS..(i + 1) * PARAMS]);
         }
         self.inner.step(&self.actions, &mut self.steps);
         for (o, s) in out.iter_mut().zip(&self.steps) {

@@ -14,9 +14,9 @@ use tch::{Device, Kind, Tensor, nn};
 
 use super::policy::{FrameEncoder, ObsDims, PolicyConfig, RiskPolicy};
 use super::ppo::{ActorCritic, Ppo, PpoConfig, UpdateStats, deterministic_action};
-use super::risk_env::{RiskVecEnv, action, observe_one};
+use super::risk_env::{RiskVecEnv, observe_one};
 use super::{EnvShape, VecEnvironment};
-use crate::env::{ACTION_TOKEN, ACTION_TYPES, CHANNELS, Env, EnvConfig, EnvSpec};
+use crate::env::{ACTION_TOKEN, ACTION_TYPES, Action, CHANNELS, Env, EnvConfig, EnvSpec, Episode};
 use crate::error::{Error, InputError};
 use crate::measures::{Measure, validate_measure};
 use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
@@ -594,10 +594,8 @@ pub fn deterministic_episode(net: &RiskPolicy, spec: &Arc<EnvSpec>, device: Devi
     let mut obs = vec![0f32; sizes[0] + sizes[1] + sizes[2]];
     let (mut type_mask, mut param_use) = (vec![false; k], vec![false; k * p]);
     let mut env = Env::new(spec.clone());
-    let mut ret = 0.0;
-    // The environment ends every episode by `max_actions`; the bound only guards that.
-    for _ in 0..=spec.cell.file.measures.max_actions {
-        observe_one(&env, sizes, &mut obs, &mut type_mask, &mut param_use);
+    let episode = Episode::run(&mut env, |env, _| {
+        observe_one(env, sizes, &mut obs, &mut type_mask, &mut param_use);
         let x = Tensor::from_slice(&obs).view([1, obs.len() as i64]).to_device(device);
         let mask = Tensor::from_slice(&type_mask).view([1, k as i64]).to_device(device);
         let heads = net.forward(&x);
@@ -605,11 +603,7 @@ pub fn deterministic_episode(net: &RiskPolicy, spec: &Arc<EnvSpec>, device: Devi
         let kind = i64::try_from(kind.get(0)).expect("kind") as usize;
         let params: Vec<f32> =
             Vec::try_from(params.get(0).to_device(Device::Cpu).to_kind(Kind::Float)).expect("params");
-        let step = env.step(action(kind, &params));
-        ret += step.reward;
-        if step.terminated || step.truncated {
-            return (env.measures().to_vec(), ret, step.success);
-        }
-    }
-    (env.measures().to_vec(), ret, false)
+        Action::decode(kind, &params)
+    });
+    (env.measures().to_vec(), episode.episode_return, episode.success)
 }

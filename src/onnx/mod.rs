@@ -6,5 +6,4 @@
 pub mod contract;
 pub mod graph;
 pub mod proto;
-pub mod rollouts;
 pub mod runtime;

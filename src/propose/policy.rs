@@ -3,21 +3,20 @@
 //! softmax of the masked logits, each parameter from its Gaussian), all stepped
 //! together, one policy evaluation per step over the rollouts still running.
 //!
-//! The loop is `learn::train::deterministic_episode` batched: the same observations,
-//! masks and raw parameters (the environment clips them to [-1, 1]), so that a
-//! policy proposes here what it earned in training.
+//! Each rollout is recorded as the learner's episodes are (`env::Episode`), from the
+//! same observations, masks and raw parameters (the environment clips them to
+//! [-1, 1]), so that a policy proposes here what it earned in training.
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use serde::Serialize;
 
-use super::runtime::Policy;
-use crate::env::{ACTION_TYPES, Action, Env, EnvSpec};
+use super::candidate::Candidate;
+use crate::env::{ACTION_TYPES, Action, Env, EnvSpec, Episode};
 use crate::error::{Error, InputError};
-use crate::learn::risk_env::action;
+use crate::onnx::runtime::Policy;
 use crate::rng::SplitMix64;
-use crate::search::cem::{Candidate, normal, sample_type, shortfall};
 
 /// Most sampled rollouts: each keeps an environment and an observation row (up to
 /// 4 MB of grids at the largest policy resolution accepted).
@@ -91,9 +90,7 @@ pub fn rollouts(
     let n = samples + 1;
     let mut envs: Vec<Env> = (0..n).map(|_| Env::new(spec.clone())).collect();
     let mut rngs: Vec<SplitMix64> = (0..n).map(|i| rollout_rng(seed, i)).collect();
-    let mut actions: Vec<Vec<Action>> = vec![Vec::new(); n];
-    let mut returns = vec![0.0; n];
-    let mut success = vec![false; n];
+    let mut episodes: Vec<Episode> = vec![Episode::default(); n];
     let mut running: Vec<usize> = (0..n).collect();
     let mut buffers: [Vec<f32>; 4] = sizes.map(|len| vec![0f32; n * len]);
     let mut stats = RolloutStats { rollouts: n, steps: 0, inference_ms: 0.0, ms_per_step: 0.0 };
@@ -130,39 +127,24 @@ pub fn rollouts(
             let kind = if i == 0 {
                 most_probable(logits, mask)
             } else {
-                sample_type(&type_probabilities(logits, mask), mask, &mut rngs[i]) as usize
+                rngs[i].categorical(&type_probabilities(logits, mask), &mask).unwrap_or(ACTION_TYPES.len() - 1)
             };
             let mean = &heads.param_mean[(row * k + kind) * p..(row * k + kind + 1) * p];
             let params: Vec<f32> = if i == 0 {
                 mean.to_vec()
             } else {
                 let log_std = &heads.param_log_std[kind * p..(kind + 1) * p];
-                mean.iter().zip(log_std).map(|(m, s)| m + s.exp() * normal(&mut rngs[i]) as f32).collect()
+                mean.iter().zip(log_std).map(|(m, s)| m + s.exp() * rngs[i].normal() as f32).collect()
             };
-            let act = action(kind, &params);
-            let step = env.step(act);
-            actions[i].push(act);
-            returns[i] += step.reward;
-            if step.terminated || step.truncated {
-                success[i] = step.success;
-            } else {
+            episodes[i].step(env, Action::decode(kind, &params));
+            if !episodes[i].done {
                 still.push(i);
             }
         }
         running = still;
     }
     stats.ms_per_step = if stats.steps > 0 { stats.inference_ms / stats.steps as f64 } else { 0.0 };
-    let candidates = envs
-        .iter()
-        .enumerate()
-        .map(|(i, env)| Candidate {
-            actions: std::mem::take(&mut actions[i]),
-            measures: env.measures().to_vec(),
-            episode_return: returns[i],
-            success: success[i],
-            shortfall: shortfall(env, &spec.cell),
-        })
-        .collect();
+    let candidates = episodes.into_iter().zip(&envs).map(|(e, env)| Candidate::of_episode(e, env)).collect();
     Ok((candidates, stats))
 }
 

@@ -8,9 +8,11 @@
 //! episode: at step k the type is drawn from step k's categorical restricted to the
 //! environment's mask at that moment, the parameters from that type's Gaussian
 //! (clipped to [-1, 1], as the environment does). The elites — the best fraction of a
-//! population by (success, episode return) — refit the distribution, smoothed with the
-//! old one. When the best return stops improving before any accepted proposal, the
-//! search restarts from the broad initial distribution with fresh samples.
+//! population in the proposers' order (`candidate`: successes by the user's cost,
+//! failures by shortfall and return) — refit the distribution, smoothed with the old
+//! one. When the run's best stops improving, the search restarts from the broad
+//! initial distribution with fresh samples, after a success too: the budget is spent
+//! looking for cheaper proposals, and the archive keeps the best found.
 //!
 //! Reproducible per seed: sample i of iteration n draws from its own generator seeded
 //! by (seed, n, i) and runs in its own environment, so the thread count and the order
@@ -23,7 +25,8 @@ use std::time::{Duration, Instant};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
 
-use crate::env::{Action, ActionType, EnvConfig, EnvSpec, VecEnv};
+use super::candidate::Candidate;
+use crate::env::{Action, ActionType, EnvConfig, EnvSpec, Episode, VecEnv};
 use crate::measures::Measure;
 use crate::rng::SplitMix64;
 
@@ -39,8 +42,7 @@ pub struct CemConfig {
     pub elite_fraction: f64,
     /// Weight of the elites' fit against the old distribution (1 = no memory).
     pub smoothing: f64,
-    /// Iterations without a better best return before a restart (before any accepted
-    /// proposal) or the end of the search (after one).
+    /// Iterations without a better run best before a restart.
     pub patience: usize,
     /// Stop after this many iterations even with budget left (tests, benchmarks).
     pub max_iterations: Option<usize>,
@@ -74,51 +76,12 @@ const MIN_TYPE_PROBABILITY: f64 = 0.01;
 /// Candidates kept for verification at the cell's own resolution.
 const ARCHIVE: usize = 8;
 
-/// One complete episode: its actions and what they built.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Candidate {
-    pub actions: Vec<Action>,
-    /// The accepted measures, in world coordinates at the policy resolution.
-    pub measures: Vec<Measure>,
-    /// Episode return (sum of rewards, success bonus and penalties included).
-    pub episode_return: f64,
-    /// Every risk acceptable and every check passed at the policy resolution.
-    pub success: bool,
-    /// How far from success: hazards above the acceptable level plus failed checks,
-    /// at the policy resolution.
-    pub shortfall: usize,
-}
-
-impl Candidate {
-    /// Success first, then the smaller shortfall, then the higher return. The reward
-    /// alone would lead away from success: fences that cut the probability of contact
-    /// earn more than the speed zone that makes every risk acceptable.
-    fn rank(&self) -> (bool, std::cmp::Reverse<usize>, f64) {
-        (self.success, std::cmp::Reverse(self.shortfall), self.episode_return)
-    }
-
-    fn better_than(&self, other: &Candidate) -> bool {
-        self.rank() > other.rank()
-    }
-}
-
-/// Hazards above the acceptable level plus failed checks in the environment's state.
-pub(crate) fn shortfall(env: &crate::env::Env, cell: &crate::cell::Cell) -> usize {
-    let applied = env.applied();
-    let acceptable = cell.file.risk.acceptable;
-    let unacceptable = applied.assessment.hazards.iter().filter(|h| h.worst.level > acceptable).count();
-    let failed = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio).iter().filter(|c| !c.passed).count();
-    unacceptable + failed + usize::from(!applied.assessment.mhaa_blocked.is_empty())
-}
-
 /// Why the search stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     /// The budget would have run out during the next iteration.
     Budget,
-    /// An accepted proposal was found and the best return stopped improving.
-    Converged,
     /// `max_iterations` reached.
     Iterations,
 }
@@ -169,26 +132,18 @@ impl Distribution {
     }
 
     /// One episode from this distribution, run in `env` from its reset state.
-    fn sample(&self, env: &mut crate::env::Env, cell: &crate::cell::Cell, rng: &mut SplitMix64) -> Candidate {
-        env.reset();
-        let mut actions = Vec::with_capacity(self.types.len());
-        let mut episode_return = 0.0;
-        let mut success = false;
-        for k in 0..self.types.len() {
-            let kind = sample_type(&self.types[k], env.mask(), rng);
-            let t = kind as usize;
-            let p = [0, 1, 2].map(|j| (self.mean[k][t][j] + self.std[k][t][j] * normal(rng)).clamp(-1.0, 1.0) as f32);
-            let action = Action { kind, p };
-            let step = env.step(action);
-            actions.push(action);
-            episode_return += step.reward;
-            if step.terminated || step.truncated {
-                success = step.success;
-                break;
+    fn sample(&self, env: &mut crate::env::Env, rng: &mut SplitMix64) -> Candidate {
+        let steps = self.types.len();
+        let episode = Episode::run(env, |env, k| {
+            if k >= steps {
+                return Action { kind: ActionType::End, p: [0.0; 3] };
             }
-        }
-        let shortfall = shortfall(env, cell);
-        Candidate { actions, measures: env.measures().to_vec(), episode_return, success, shortfall }
+            let kind = rng.categorical(&self.types[k], &env.mask()).map_or(ActionType::End, |t| ActionType::ALL[t]);
+            let t = kind as usize;
+            let p = [0, 1, 2].map(|j| (self.mean[k][t][j] + self.std[k][t][j] * rng.normal()).clamp(-1.0, 1.0) as f32);
+            Action { kind, p }
+        });
+        Candidate::of_episode(episode, env)
     }
 
     /// Refits to the elites, smoothed: each step's categorical to the types the elites
@@ -227,29 +182,6 @@ impl Distribution {
     }
 }
 
-/// A type drawn from `probs` restricted to the valid types of `mask`.
-pub(crate) fn sample_type(probs: &[f64; 5], mask: [bool; 5], rng: &mut SplitMix64) -> ActionType {
-    let total: f64 = (0..5).filter(|&t| mask[t]).map(|t| probs[t]).sum();
-    let mut u = rng.next_f64() * total;
-    let mut last = ActionType::End;
-    for t in (0..5).filter(|&t| mask[t]) {
-        last = ActionType::ALL[t];
-        if u < probs[t] {
-            return last;
-        }
-        u -= probs[t];
-    }
-    // Rounding left u just above the last valid type's share.
-    last
-}
-
-/// A standard normal draw (Box–Muller).
-pub(crate) fn normal(rng: &mut SplitMix64) -> f64 {
-    let u1 = rng.next_f64().max(f64::MIN_POSITIVE);
-    let u2 = rng.next_f64();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 /// The generator of sample `i` of iteration `n`: independent streams per sample, so
 /// that the result does not depend on which thread ran which sample.
 fn sample_rng(seed: u64, n: usize, i: usize) -> SplitMix64 {
@@ -270,7 +202,7 @@ fn archive_insert(archive: &mut Vec<(Candidate, Option<bool>)>, c: &Candidate) {
         }
         None => archive.push((c.clone(), None)),
     }
-    archive.sort_by(|(a, _), (b, _)| b.rank().partial_cmp(&a.rank()).unwrap_or(std::cmp::Ordering::Equal));
+    archive.sort_by(|(a, _), (b, _)| a.compare(b));
     // Drop the worst beyond the archive's size, but never one the verifier accepted:
     // better candidates at the policy resolution may all fail at the cell's own.
     while archive.len() > ARCHIVE {
@@ -281,9 +213,47 @@ fn archive_insert(archive: &mut Vec<(Candidate, Option<bool>)>, c: &Candidate) {
     }
 }
 
+/// Verifies, at most `VERIFY_PER_ITERATION` at a time, the unverified successes of the
+/// archive that are cheaper than its cheapest accepted candidate (a dearer one could
+/// never be the proposal).
+fn verify_cheaper(archive: &mut [(Candidate, Option<bool>)], verify: &mut dyn FnMut(&[Measure]) -> bool) {
+    let mut verified = 0;
+    // The archive is sorted cheapest success first, so every success before the first
+    // accepted one is cheaper than it.
+    for (c, verdict) in archive.iter_mut() {
+        if *verdict == Some(true) || !c.success || verified == VERIFY_PER_ITERATION {
+            break;
+        }
+        if verdict.is_none() {
+            *verdict = Some(verify(&c.measures));
+            verified += 1;
+        }
+    }
+}
+
+/// Verifications at the cell's own resolution per iteration: each costs about as much
+/// as a population's episodes at the policy resolution.
+const VERIFY_PER_ITERATION: usize = 2;
+
+/// Does `new` improve on the run's best `old`: a success where there was none, a
+/// smaller shortfall, a lower cost among successes, a higher return otherwise, each by
+/// more than noise?
+fn improves(new: &Candidate, old: &Candidate) -> bool {
+    match (new.success, old.success) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => new.cost.total < old.cost.total - 1e-9,
+        (false, false) => {
+            new.shortfall < old.shortfall
+                || (new.shortfall == old.shortfall && new.episode_return > old.episode_return + 1e-9)
+        }
+    }
+}
+
 /// Runs the search on `spec`. `verify` judges a candidate's measures at the cell's
-/// own resolution (true: accepted); it is called on new successes until one passes,
-/// which fixes the time to the first accepted proposal. `progress` shows the best
+/// own resolution (true: accepted); it is called on new successes cheaper than the
+/// cheapest accepted so far, all through the budget: the search looks for cheaper
+/// proposals after the first one. `progress` shows the best
 /// return and assessments/s (a hidden bar shows nothing).
 pub fn search(
     spec: Arc<EnvSpec>,
@@ -317,38 +287,26 @@ pub fn search(
             .envs
             .par_iter_mut()
             .enumerate()
-            .map(|(i, env)| dist.sample(env, &spec.cell, &mut sample_rng(config.seed, n, i)))
+            .map(|(i, env)| dist.sample(env, &mut sample_rng(config.seed, n, i)))
             .collect();
         iterations += 1;
         assessments += samples.len() as u64;
         let mut order: Vec<usize> = (0..samples.len()).collect();
         // Best first; ties by index, so the order is the same on every run.
-        order.sort_by(|&a, &b| {
-            let (x, y) = (&samples[a], &samples[b]);
-            y.rank().partial_cmp(&x.rank()).unwrap_or(std::cmp::Ordering::Equal).then(a.cmp(&b))
-        });
+        order.sort_by(|&a, &b| samples[a].compare(&samples[b]).then(a.cmp(&b)));
         for &i in order.iter().take(elites) {
             archive_insert(&mut archive, &samples[i]);
         }
         if first_success_s.is_none() && samples.iter().any(|c| c.success) {
             first_success_s = Some(start.elapsed().as_secs_f64());
         }
-        if first_accepted_s.is_none() {
-            for (c, verdict) in archive.iter_mut().filter(|(c, v)| c.success && v.is_none()) {
-                let ok = verify(&c.measures);
-                *verdict = Some(ok);
-                if ok {
-                    first_accepted_s = Some(start.elapsed().as_secs_f64());
-                    break;
-                }
-            }
+        verify_cheaper(&mut archive, verify);
+        if first_accepted_s.is_none() && archive.iter().any(|(_, v)| *v == Some(true)) {
+            first_accepted_s = Some(start.elapsed().as_secs_f64());
         }
         let best = &samples[order[0]];
-        let score = best.rank();
-        if run_best.as_ref().is_none_or(|b: &(bool, std::cmp::Reverse<usize>, f64)| {
-            (score.0, score.1) > (b.0, b.1) || ((score.0, score.1) == (b.0, b.1) && score.2 > b.2 + 1e-9)
-        }) {
-            run_best = Some(score);
+        if run_best.as_ref().is_none_or(|b| improves(best, b)) {
+            run_best = Some(best.clone());
             stale = 0;
         } else {
             stale += 1;
@@ -358,16 +316,18 @@ pub fn search(
         last_iteration = t0.elapsed();
         let elapsed = start.elapsed().as_secs_f64();
         progress.set_position((elapsed * 1000.0) as u64);
+        let cheapest = archive.iter().find(|(_, v)| *v == Some(true)).map(|(c, _)| c.cost.total);
         progress.set_message(format!(
-            "best reward {:.3}{} · {:.0} assessments/s",
-            archive.first().map(|(c, _)| c.episode_return).unwrap_or(0.0),
-            if first_accepted_s.is_some() { " · accepted" } else { "" },
+            "{} · {:.0} assessments/s",
+            match cheapest {
+                Some(c) => format!("cheapest accepted cost {c:.3}"),
+                None => format!("best reward {:.3}", archive.first().map(|(c, _)| c.episode_return).unwrap_or(0.0)),
+            },
             assessments as f64 / elapsed.max(1e-9)
         ));
+        // A run that stopped improving starts afresh, before and after a success: a
+        // cheaper answer may lie elsewhere, and the archive keeps what was found.
         if stale >= config.patience {
-            if first_accepted_s.is_some() {
-                break StopReason::Converged;
-            }
             dist = Distribution::initial(steps);
             restarts += 1;
             run_best = None;

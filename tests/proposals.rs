@@ -1,0 +1,142 @@
+//! What makes a proposal worth picking: the refined check refuses a verdict that
+//! depends on sampling, the reported proposal is the cheapest accepted one, the
+//! alternatives lie on the cost frontier, the reward prices the user's cost, and
+//! `verify` gives every measure its reason.
+
+mod common;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use riskrl::cost::{Cost, CostWeights};
+use riskrl::env::{EnvConfig, EnvSpec, Figures, reward};
+use riskrl::propose::cem::CemConfig;
+use riskrl::propose::{ProposeOptions, Proposer, propose};
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+fn example(name: &str) -> PathBuf {
+    common::examples().join(name).join("cell.yaml")
+}
+
+fn fixture(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name).to_string_lossy().into_owned()
+}
+
+fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    let (code, stdout, stderr, _) = common::run_bounded(args, LIMIT);
+    (code, String::from_utf8_lossy(&stdout).into_owned(), stderr)
+}
+
+/// Two zones that `verify` accepts at the cell's 40 frames and that fail at 80 (found
+/// by a local search that had only `verify` as its oracle): the refined check says so
+/// and exits 1, naming the refinements that moved.
+#[test]
+fn the_refined_check_refuses_a_verdict_that_holds_only_at_the_cells_frames() {
+    let cell = example("workspace-sharing").to_string_lossy().into_owned();
+    let m = fixture("ws-fails-at-twice-the-frames.measures.yaml");
+    let (code, stdout, stderr) = run(&["verify", &cell, "--measures", &m]);
+    assert_eq!(code, Some(0), "accepted at the cell's own sampling\n{stderr}\n{stdout}");
+    let (code, stdout, stderr) = run(&["verify", &cell, "--measures", &m, "--refine", "--format", "json"]);
+    assert_eq!(code, Some(1), "the refined check must fail\n{stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(json["summary"]["accepted"], true, "the cell's own verdict is unchanged");
+    let refined = &json["refined"];
+    assert_eq!(refined["holds"], false);
+    let moved: Vec<&str> = refined["verdicts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["moved"] == true)
+        .map(|v| v["refinement"].as_str().unwrap())
+        .collect();
+    assert!(moved.contains(&"frames") && moved.contains(&"all"), "{moved:?}");
+    let frames = refined["verdicts"].as_array().unwrap().iter().find(|v| v["refinement"] == "frames").unwrap();
+    assert_eq!((frames["frames"].as_u64(), frames["accepted"].as_bool()), (Some(80), Some(false)));
+    // The engineer's own file holds at every refinement.
+    let own = common::examples().join("workspace-sharing/measures.yaml").to_string_lossy().into_owned();
+    let (code, stdout, _) = run(&["verify", &cell, "--measures", &own, "--refine"]);
+    assert_eq!(code, Some(0), "{stdout}");
+    assert!(stdout.contains("Refined check: the verdict and every check hold"), "{stdout}");
+}
+
+/// `verify` gives each measure of the engineer's file its reason: the hazards that
+/// are unacceptable without it, and its share of the cycle time and floor. On
+/// direct-collaboration the light curtain turns out not to be needed (the cell is
+/// accepted without it) while it closes 8.5 % of the free floor.
+#[test]
+fn verify_gives_each_measure_its_reason() {
+    let cell = example("direct-collaboration").to_string_lossy().into_owned();
+    let own = common::examples().join("direct-collaboration/measures.yaml").to_string_lossy().into_owned();
+    let (code, stdout, stderr) = run(&["verify", &cell, "--measures", &own, "--format", "json"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let reasons = json["reasons"].as_array().unwrap();
+    assert_eq!(reasons.len(), 2);
+    let (curtain, zone) = (&reasons[0], &reasons[1]);
+    assert_eq!(curtain["unneeded"], true, "{curtain}");
+    assert!(curtain["addresses"].as_array().unwrap().is_empty(), "{curtain}");
+    assert_eq!(zone["unneeded"], false, "{zone}");
+    assert!(!zone["addresses"].as_array().unwrap().is_empty(), "{zone}");
+    // The curtain slows nothing and closes all the floor lost; the zone carries the
+    // whole cycle-time increase.
+    let cost = &json["cost"];
+    assert_eq!(curtain["cycle_time_share"].as_f64(), Some(0.0));
+    assert!((curtain["floor_share"].as_f64().unwrap() - cost["floor_lost"].as_f64().unwrap()).abs() < 1e-6);
+    let total = cost["cycle_time_increase"].as_f64().unwrap();
+    assert!((zone["cycle_time_share"].as_f64().unwrap() - total).abs() < 1e-6, "{reasons:?}");
+    let (_, table, _) = run(&["verify", &cell, "--measures", &own]);
+    assert!(table.contains("NOT NEEDED: the cell is accepted without it"), "{table}");
+    let (_, md, _) = run(&["verify", &cell, "--measures", &own, "--format", "md"]);
+    assert!(md.contains("## Why each measure") && md.contains("| 1 | light curtain |"), "{md}");
+}
+
+/// The proposal is the cheapest of the alternatives, each on the frontier (none
+/// dominated by another), and cheaper than one zone over the whole grid.
+#[test]
+fn the_proposal_is_the_cheapest_accepted_and_the_alternatives_are_on_the_frontier() {
+    let cem = CemConfig {
+        seed: 1,
+        population: 16,
+        max_iterations: Some(4),
+        env: EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 },
+        ..Default::default()
+    };
+    let mut options = ProposeOptions::new(Proposer::Search(cem), Duration::from_secs(600));
+    options.alternatives = 3;
+    options.polish_moves = 40;
+    let p = propose(&example("direct-collaboration"), &options).unwrap();
+    assert!(p.accepted(), "{:?}", p.report.checks);
+    let cost = p.report.cost.unwrap();
+    assert!(!p.alternatives.is_empty() && p.alternatives.len() <= 3);
+    assert_eq!(p.alternatives[0].measures, p.measures, "the proposal comes first");
+    for a in &p.alternatives {
+        assert!(cost.total <= a.cost.total + 1e-9, "{} is cheaper than the proposal", a.favours);
+        assert!(!p.alternatives.iter().any(|b| b.cost.dominates(&a.cost)), "{} is dominated", a.favours);
+    }
+    let whole = p.accepted_baseline("whole_grid_zone").expect("the whole-grid zone is accepted here");
+    assert!(cost.total < whole.total, "{cost:?} against the whole-grid zone's {whole:?}");
+    // The engineer's file beside the cell is costed the same way.
+    let engineer = p.baselines.iter().find(|b| b.name == "engineer").expect("measures.yaml beside the cell");
+    assert!(engineer.accepted && engineer.cost.measures == 2);
+}
+
+/// The reward of a change is the documented formula: the risk terms relative to the
+/// cell's baseline, less `reward.cost` × the change of the user's cost. Here the risk
+/// figures stay and the cost rises by +100 % cycle time (1.0 with the default
+/// weights), so the reward is −0.5 × 1.0 = −0.5 with the default `reward.cost` 0.5.
+#[test]
+fn the_reward_of_a_doubled_cycle_time_is_what_the_docs_say() {
+    let cell = riskrl::cell::Cell::load(&example("workspace-sharing")).unwrap();
+    assert_eq!(cell.file.reward.cost, 0.5, "the example keeps the default");
+    let spec = Arc::new(EnvSpec::new(&cell, EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 }).unwrap());
+    let doubled = Cost::new(&CostWeights::default(), 1.0, 0.0, 0, 0.0);
+    assert_eq!(doubled.total, 1.0);
+    let old = Figures { cost: 0.0, ..spec.baseline.clone() };
+    let new = Figures { cost: doubled.total, ..spec.baseline.clone() };
+    assert!((reward(&spec, &old, &new) - -0.5).abs() < 1e-12);
+    // Halving the probability-of-contact sum with no cost: +α_PO × 0.5 = +2.5.
+    let safer = Figures { po_sum: spec.baseline.po_sum / 2.0, ..spec.baseline.clone() };
+    assert!((reward(&spec, &old, &safer) - 2.5).abs() < 1e-9);
+}
