@@ -111,6 +111,12 @@ impl BodyRegion {
     }
 
     /// Position in [`BodyRegion::ALL`], for per-region arrays.
+    /// Skull/forehead and face: no contact with them is permitted at any speed
+    /// (docs/risk-model.md §6, ISO/TS 15066 A.3.2), whatever the body model's limits say.
+    pub fn contact_permitted(self) -> bool {
+        !matches!(self, BodyRegion::Skull | BodyRegion::Face)
+    }
+
     pub fn index(self) -> usize {
         // Declaration order is the order of ALL (a test pins this).
         self as usize

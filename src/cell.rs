@@ -135,9 +135,16 @@ pub struct JointStopSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StoppingSpec {
+    /// Where the charts come from (manual, page, stop category, conditions), in the
+    /// user's words: the record quotes it, since the result is only as good as the data.
+    #[serde(default)]
+    pub source: Option<String>,
     /// Detection and controller time before braking starts, s.
     #[serde(rename = "reaction_time")]
     pub reaction_time_s: f64,
+    /// Where `reaction_time` comes from (measured, datasheet, assumed), in the user's words.
+    #[serde(default)]
+    pub reaction_time_source: Option<String>,
     /// Charted joints by URDF joint name.
     pub joints: BTreeMap<String, JointStopSpec>,
 }

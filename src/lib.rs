@@ -29,6 +29,7 @@ pub mod measures;
 pub mod mesh;
 pub mod onnx;
 pub mod propose;
+pub mod record;
 pub mod report;
 pub mod risk;
 pub mod rng;

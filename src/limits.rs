@@ -84,6 +84,25 @@ pub enum ContactType {
     QuasiStatic,
 }
 
+impl ContactType {
+    /// The word tables use: `clamping` or `transient`.
+    pub fn word(self) -> &'static str {
+        match self {
+            ContactType::Transient => "transient",
+            ContactType::QuasiStatic => "clamping",
+        }
+    }
+
+    /// The mechanical hazard of ISO 12100:2010 Annex B (Table B.1) this contact is:
+    /// clamping against a fixed surface crushes, a free contact is an impact.
+    pub fn iso12100_hazard(self) -> &'static str {
+        match self {
+            ContactType::Transient => "impact",
+            ContactType::QuasiStatic => "crushing",
+        }
+    }
+}
+
 /// Permissible relative speeds of one body region against a given robot (ISO/TS 15066:2016 Annex A.3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PermissibleSpeed {
@@ -695,6 +714,9 @@ pub struct RobotMasses {
 #[derive(Debug, Clone, Serialize)]
 pub struct RegionSpeeds {
     pub id: BodyRegion,
+    /// False for skull/forehead and face: the assessment permits no contact with them at
+    /// any speed, whatever the speeds below (the body model's values) say.
+    pub contact_permitted: bool,
     /// `null` where transient contact is not permissible.
     pub transient_mps: Option<f64>,
     pub quasi_static_mps: f64,
@@ -724,6 +746,7 @@ pub fn speed_limits(
         let p = permissible_speed(body.get(r), m_r, contact_area_m2)?;
         regions.push(RegionSpeeds {
             id: r,
+            contact_permitted: r.contact_permitted(),
             transient_mps: p.transient_mps,
             quasi_static_mps: p.quasi_static_mps,
             governed_by: p.quasi_static_governed_by,
@@ -760,17 +783,29 @@ pub fn render_speed_limits(s: &SpeedLimits, body: &BodyModel) -> String {
     };
     for r in &s.regions {
         let l = body.get(r.id);
+        // The assessment permits no contact with the head at any speed, so speeds the
+        // body model's values would give are not printed for it: they would read as limits.
+        let (transient, clamping, governed) = if r.id.contact_permitted() {
+            (
+                r.transient_mps.map(|v| format!("{v:.3}")).unwrap_or_else(|| "not permissible".into()),
+                format!("{:.3}", r.quasi_static_mps),
+                match r.transient_governed_by {
+                    Some(tg) => format!("{} (transient), {} (clamping)", name(tg), name(r.governed_by)),
+                    None => format!("{} (clamping)", name(r.governed_by)),
+                },
+            )
+        } else {
+            let none = crate::report::NO_CONTACT_PERMITTED.to_string();
+            (none.clone(), none, "–".to_string())
+        };
         t.add_row(vec![
             r.id.id().to_string(),
             r.id.label().to_string(),
             format!("{:.0}", l.quasi_static_force_n()),
             format!("{:.0}", l.quasi_static_pressure_n_per_cm2()),
-            r.transient_mps.map(|v| format!("{v:.3}")).unwrap_or_else(|| "not permissible".into()),
-            format!("{:.3}", r.quasi_static_mps),
-            match r.transient_governed_by {
-                Some(tg) => format!("{} (transient), {} (clamping)", name(tg), name(r.governed_by)),
-                None => format!("{} (clamping)", name(r.governed_by)),
-            },
+            transient,
+            clamping,
+            governed,
         ]);
     }
     format!(

@@ -13,7 +13,8 @@ use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, Input
 use riskrl::inspect::{inspect, render_tables};
 use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
 use riskrl::measures::{apply_measures, load_measures};
-use riskrl::report::{Report, render_markdown, render_table};
+use riskrl::record::{Provenance, RecordInput};
+use riskrl::report::{Report, render_table};
 use riskrl::risk::{Conditions, RiskModel, assess};
 use riskrl::scene::Scene;
 use riskrl::text::{shown_path, to_json_pretty};
@@ -395,14 +396,14 @@ fn run(cli: Cli) -> Result<i32, Error> {
 }
 
 /// `assess` and `verify`: the cell's risks, with the measures if given.
-fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Option<&Path>) -> Result<i32, Error> {
+fn assess_command(cell: &Path, measures_file: Option<&Path>, format: Format, svg: Option<&Path>) -> Result<i32, Error> {
     // A folder typo in the output path is found before minutes of assessment.
     if let Some(path) = svg {
         check_output_folder(path, "--svg")?;
     }
     let cell = Cell::load(cell)?;
     let scene = Scene::build(&cell)?;
-    let measures = match measures {
+    let measures = match measures_file {
         Some(m) => Some(load_measures(m, &cell)?),
         None => None,
     };
@@ -420,7 +421,15 @@ fn assess_command(cell: &Path, measures: Option<&Path>, format: Format, svg: Opt
     let text = match format {
         Format::Table => render_table(&report),
         Format::Json => to_json(&report)? + "\n",
-        Format::Md => render_markdown(&report, &cell, &model),
+        Format::Md => riskrl::record::render(&RecordInput {
+            cell: &cell,
+            scene: &scene,
+            model: &model,
+            before: &before,
+            measures: after.as_ref().map(|(applied, list)| (list.as_slice(), applied)),
+            report: &report,
+            provenance: &Provenance::of_this_run(&cell, measures_file)?,
+        }),
     };
     if let Some(path) = svg {
         let picture = match &after {
@@ -459,7 +468,18 @@ fn propose_command(
     let text = match format {
         Format::Table => format!("{}{lines}\n", render_table(&p.report)),
         Format::Json => to_json(&p.json())? + "\n",
-        Format::Md => format!("{}\n## Proposer\n\n{lines}\n", render_markdown(&p.report, &a.cell, &a.model)),
+        Format::Md => {
+            let record = riskrl::record::render(&RecordInput {
+                cell: &a.cell,
+                scene: &a.scene,
+                model: &a.model,
+                before: &a.before,
+                measures: Some((&p.measures, &p.applied)),
+                report: &p.report,
+                provenance: &Provenance::of_this_run(&a.cell, None)?,
+            });
+            format!("{record}\n## Proposer\n\n{lines}\n")
+        }
     };
     if let riskrl::propose::ProposerInfo::Policy { warning: Some(w), .. } = &p.proposer {
         eprintln!("riskrl: warning: {w}");

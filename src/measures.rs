@@ -260,6 +260,8 @@ pub struct BarrierHit {
 #[derive(Clone)]
 pub struct Applied {
     pub conditions: Conditions,
+    /// Fences among the measures (each may or may not be hit).
+    pub fences: usize,
     pub barrier_hits: Vec<BarrierHit>,
     pub curtains: Vec<CurtainStatus>,
     pub zones: Vec<ZoneStatus>,
@@ -484,7 +486,8 @@ pub fn apply_measures_cached(
             }
         })
         .collect();
-    Applied { conditions, barrier_hits, curtains, zones: zone_status, assessment }
+    let fences = measures.iter().filter(|m| matches!(m, Measure::PhysicalBarrier(_))).count();
+    Applied { conditions, fences, barrier_hits, curtains, zones: zone_status, assessment }
 }
 
 /// Does `zone` slow frame `t`: active and holding the TCP over the frame's whole
@@ -858,14 +861,15 @@ impl Applied {
             })
             .collect();
         let curtains = self.curtains.len();
+        let fences = self.fences;
         let zones = self.zones.iter().filter(|z| !z.frames.is_empty()).count();
-        vec![
-            Check {
-                id: "detection_barriers_effective",
-                passed: bad_curtains.is_empty(),
-                detail: if curtains == 0 {
-                    "no detection barriers".into()
-                } else if bad_curtains.is_empty() && curtains == 1 {
+        let curtains_check = if curtains == 0 {
+            Check::not_applicable("detection_barriers_effective", "no detection barriers among the measures")
+        } else {
+            Check::new(
+                "detection_barriers_effective",
+                bad_curtains.is_empty(),
+                if bad_curtains.is_empty() && curtains == 1 {
                     "the detection barrier is far enough from the stopping robot throughout its window".into()
                 } else if bad_curtains.is_empty() {
                     format!(
@@ -874,12 +878,20 @@ impl Applied {
                 } else {
                     bad_curtains.join("; ")
                 },
-            },
-            Check {
-                id: "barriers_clear_of_robot",
-                passed: self.barrier_hits.is_empty(),
-                detail: if self.barrier_hits.is_empty() {
-                    "no fence stands where the robot passes below its top".into()
+            )
+        };
+        let fences_check = if fences == 0 {
+            Check::not_applicable("barriers_clear_of_robot", "no fences among the measures")
+        } else {
+            Check::new(
+                "barriers_clear_of_robot",
+                self.barrier_hits.is_empty(),
+                if self.barrier_hits.is_empty() {
+                    format!(
+                        "{} clear of the robot: the robot never passes below {}",
+                        crate::text::count(fences, "fence", "fences"),
+                        if fences == 1 { "its top" } else { "their tops" }
+                    )
                 } else {
                     self.barrier_hits
                         .iter()
@@ -887,13 +899,15 @@ impl Applied {
                         .collect::<Vec<_>>()
                         .join("; ")
                 },
-            },
-            Check {
-                id: "speed_ratios_at_least_min",
-                passed: bad_zones.is_empty(),
-                detail: if self.zones.is_empty() {
-                    "no TCP speed zones".into()
-                } else if bad_zones.is_empty() {
+            )
+        };
+        let zones_check = if self.zones.is_empty() {
+            Check::not_applicable("speed_ratios_at_least_min", "no TCP speed zones among the measures")
+        } else {
+            Check::new(
+                "speed_ratios_at_least_min",
+                bad_zones.is_empty(),
+                if bad_zones.is_empty() {
                     format!(
                         "{} ({zones} holding the TCP); every speed ratio at or above {min_speed_ratio}",
                         crate::text::count(self.zones.len(), "zone", "zones")
@@ -901,8 +915,9 @@ impl Applied {
                 } else {
                     bad_zones.join("; ")
                 },
-            },
-        ]
+            )
+        };
+        vec![curtains_check, fences_check, zones_check]
     }
 
     /// Σ over zones of volume × active time, m³·s.

@@ -1,5 +1,5 @@
-//! The assessment report: the JSON document of the README and its renderings as
-//! tables (comfy-table) and Markdown (for a design checklist).
+//! The assessment report: the JSON document of the README and its rendering as tables
+//! (comfy-table). The Markdown record an engineer signs is `crate::record`.
 
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use serde::Serialize;
@@ -8,10 +8,10 @@ use crate::body::BodyRegion;
 use crate::cell::{BiomechanicalLimits, Cell};
 use crate::grids::BitGrid;
 use crate::limits::ContactType;
-use crate::measures::{Applied, Measure, MeasureEntry};
+use crate::measures::{Applied, Measure, MeasureEntry, ZoneStatus};
 use crate::risk::{Assessment, Check, Conditions, RiskModel, cycle_time_s};
 use crate::scene::Scene;
-use crate::text::{count, fixed, shown_path, signed};
+use crate::text::{count, fixed, signed};
 
 /// `summary` of the JSON report.
 #[derive(Debug, Clone, Serialize)]
@@ -26,7 +26,8 @@ pub struct Summary {
     pub unacceptable: usize,
     /// Every risk acceptable and every check passed.
     pub accepted: bool,
-    /// Mean over frames of the accessible share of the floor not covered by components.
+    /// Mean over frames of the accessible share of the floor not covered by components
+    /// (see [`floor_share`]).
     pub haa_fraction: f64,
     /// Cycle time with the speed limits in force, s.
     pub cycle_time: f64,
@@ -39,6 +40,9 @@ pub struct Summary {
 /// One hazard of the JSON report.
 #[derive(Debug, Clone, Serialize)]
 pub struct HazardEntry {
+    /// The hazard's identity (see [`hazard_id`]): the same in `assess` and `verify`, and
+    /// shared by the runs of one hazard.
+    pub id: String,
     pub area: String,
     pub human: String,
     pub region: BodyRegion,
@@ -49,6 +53,9 @@ pub struct HazardEntry {
     pub frames: [usize; 2],
     /// Times of those frames, s.
     pub time: [f64; 2],
+    /// The frame whose contact every figure below comes from (the run's worst), and its time, s.
+    pub worst_frame: usize,
+    pub worst_time: f64,
     pub speed_mps: f64,
     /// `null` where no speed is permissible (skull/forehead and face, any contact type).
     pub permissible_mps: Option<f64>,
@@ -129,15 +136,19 @@ impl Report {
             .iter()
             .map(|h| {
                 let area = &model.areas[h.area];
+                let link = &scene.robot.links[h.link].name;
                 HazardEntry {
+                    id: hazard_id(&area.name, h.region, link, h.contact),
                     area: area.name.clone(),
                     human: area.human.clone(),
                     region: h.region,
-                    link: scene.robot.links[h.link].name.clone(),
+                    link: link.clone(),
                     contact: h.contact,
-                    contact_reason: h.cause.describe(&cond.surfaces, h.region),
+                    contact_reason: h.worst.cause.describe(&cond.surfaces, h.region),
                     frames: h.frames,
                     time: [times[h.frames[0]], times[h.frames[1]]],
+                    worst_frame: h.worst_frame,
+                    worst_time: times[h.worst_frame],
                     speed_mps: h.worst.speed_mps,
                     permissible_mps: h.worst.permissible_mps,
                     severity: h.worst.severity,
@@ -152,10 +163,10 @@ impl Report {
             .collect();
         let unacceptable = hazards.iter().filter(|h| h.risk > model.acceptable).count();
         let mut checks = vec![
-            Check {
-                id: "risks_acceptable",
-                passed: unacceptable == 0,
-                detail: if unacceptable == 0 {
+            Check::new(
+                "risks_acceptable",
+                unacceptable == 0,
+                if unacceptable == 0 {
                     format!("every risk is at or below level {}", model.acceptable)
                 } else {
                     format!(
@@ -166,7 +177,7 @@ impl Report {
                         a.max_risk
                     )
                 },
-            },
+            ),
             mhaa_check(model, scene, a),
         ];
         checks.extend(extra_checks);
@@ -252,17 +263,17 @@ fn windowed_curtain_notes(scene: &Scene, measures: &[Measure]) -> Vec<String> {
 
 fn mhaa_check(model: &RiskModel, scene: &Scene, a: &Assessment) -> Check {
     if model.mandatory.is_empty() {
-        return Check { id: "mhaa_reachable", passed: true, detail: "no mandatory access areas in the cell".into() };
+        return Check::not_applicable("mhaa_reachable", "no mandatory access areas in the cell");
     }
     if a.mhaa_blocked.is_empty() {
-        return Check {
-            id: "mhaa_reachable",
-            passed: true,
-            detail: match model.mandatory.len() {
+        return Check::new(
+            "mhaa_reachable",
+            true,
+            match model.mandatory.len() {
                 1 => "the mandatory access area is reachable at every frame".into(),
                 n => format!("all {n} mandatory access areas reachable at every frame"),
             },
-        };
+        );
     }
     let mut names: Vec<String> = Vec::new();
     for &(m, t) in &a.mhaa_blocked {
@@ -271,11 +282,11 @@ fn mhaa_check(model: &RiskModel, scene: &Scene, a: &Assessment) -> Check {
             names.push(n);
         }
     }
-    Check {
-        id: "mhaa_reachable",
-        passed: false,
-        detail: format!("not reachable: {}{}", names.join(", "), if a.mhaa_blocked.len() > 5 { ", ..." } else { "" }),
-    }
+    Check::new(
+        "mhaa_reachable",
+        false,
+        format!("not reachable: {}{}", names.join(", "), if a.mhaa_blocked.len() > 5 { ", ..." } else { "" }),
+    )
 }
 
 /// The cells swept by the stopping robot over the whole cycle.
@@ -285,15 +296,129 @@ pub fn robot_sweep(scene: &Scene) -> BitGrid {
     s
 }
 
-fn contact_name(c: ContactType) -> &'static str {
-    match c {
-        ContactType::Transient => "transient",
-        ContactType::QuasiStatic => "clamping",
-    }
+/// The identity of a hazard: `area/region/link/type`, the ISO 12100 type being
+/// `crushing` (clamping) or `impact` (transient). It is derived from what the hazard is,
+/// not from its rank, so `assess` and `verify` of one cell give a hazard the same id, and
+/// a hazard that measures remove keeps its id in the record.
+pub fn hazard_id(area: &str, region: BodyRegion, link: &str, contact: ContactType) -> String {
+    format!("{area}/{}/{link}/{}", region.id(), contact.iso12100_hazard())
 }
 
-fn fmt_perm(p: Option<f64>) -> String {
-    p.map(|v| format!("{v:.3}")).unwrap_or_else(|| "none".into())
+/// A permissible speed for a table: m/s, or "no contact permitted" for the head, which
+/// no speed makes acceptable (a bare "none" would read as "no limit").
+pub fn permissible_text(p: Option<f64>) -> String {
+    p.map(|v| format!("{v:.3}")).unwrap_or_else(|| NO_CONTACT_PERMITTED.into())
+}
+
+/// What tables say of skull/forehead and face.
+pub const NO_CONTACT_PERMITTED: &str = "no contact permitted";
+
+/// Most decimals [`speed_against_limit`] shows.
+const MAX_SPEED_DECIMALS: usize = 6;
+
+/// `speed / permissible` in m/s with 3 decimals, or as many more as it takes (up to 6)
+/// for two different values to read differently: 0.15482 / 0.15520, not 0.155 / 0.155.
+pub fn speed_against_limit(speed_mps: f64, permissible_mps: Option<f64>) -> String {
+    let Some(p) = permissible_mps else { return format!("{} / {NO_CONTACT_PERMITTED}", fixed(speed_mps, 3)) };
+    let mut d = 3;
+    while d < MAX_SPEED_DECIMALS && speed_mps != p && fixed(speed_mps, d) == fixed(p, d) {
+        d += 1;
+    }
+    format!("{} / {}", fixed(speed_mps, d), fixed(p, d))
+}
+
+/// The margin of a speed to its limit, 1 − v / v_perm, in %: one decimal, or two
+/// significant digits below 1 % so that a thin margin shows (0.25 %); negative is over.
+pub fn margin_text(speed_mps: f64, permissible_mps: Option<f64>) -> String {
+    let Some(p) = permissible_mps else { return NO_CONTACT_PERMITTED.into() };
+    let m = (1.0 - speed_mps / p) * 100.0;
+    let digits = if m.abs() >= 1.0 || m == 0.0 { 1 } else { (1.0 - m.abs().log10().floor()) as usize };
+    if m < 0.0 { format!("over by {} %", fixed(-m, digits)) } else { format!("{} %", fixed(m, digits)) }
+}
+
+/// The accessible floor as every report words it.
+pub fn floor_share(haa_fraction: f64) -> String {
+    format!("{} % of the floor not covered by components", fixed(haa_fraction * 100.0, 1))
+}
+
+/// What to configure for a TCP zone: the share of the programmed speed for the whole
+/// motion while the TCP is in it, with the resulting TCP speed as information. The
+/// assessment slows every point by the share; a bare TCP speed cap at the resulting
+/// speed would leave slower parts of the motion faster than assessed.
+pub fn zone_setting(z: &ZoneStatus) -> String {
+    if z.frames.is_empty() {
+        return "never holds the TCP".into();
+    }
+    format!(
+        "run the motion at {} % of the programmed speed while the TCP is in the zone (TCP then ≤ {} m/s: information, not a cap to configure){}",
+        fixed(z.speed_ratio * 100.0, 1),
+        fixed(z.tcp_limit_mps, 3),
+        if z.feasible { "" } else { " — NO share makes the contacts acceptable" }
+    )
+}
+
+/// One row of the measures table: what, where, and how it fares.
+pub struct MeasureRow {
+    pub kind: &'static str,
+    pub place: String,
+    pub result: String,
+}
+
+/// The rows of the measures table, in the file's order.
+pub fn measure_rows(r: &Report) -> Vec<MeasureRow> {
+    let pts = |p: &[[f64; 2]]| {
+        p.iter().map(|q| format!("({}, {})", fixed(q[0], 2), fixed(q[1], 2))).collect::<Vec<_>>().join(" → ")
+    };
+    r.measures
+        .iter()
+        .map(|m| match &m.measure {
+            Measure::PhysicalBarrier(b) => MeasureRow {
+                kind: "fence",
+                place: pts(&b.points),
+                result: match &m.hit_by_robot {
+                    Some(h) => format!("HIT by the robot at frame {}", h.frame),
+                    None => "clear of the robot".to_string(),
+                },
+            },
+            Measure::DetectionBarrier(b) => MeasureRow {
+                kind: "light curtain",
+                place: format!("{} during {:.2}–{:.2} s", pts(&b.points), b.active_s[0], b.active_s[1]),
+                result: match m
+                    .ineffective_frames
+                    .iter()
+                    .min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)))
+                {
+                    None if m.effective == Some(false) => "NEVER monitors: its window holds no frame".to_string(),
+                    None => "effective throughout its window".to_string(),
+                    Some(f) => format!(
+                        "NOT effective at {} (worst t = {:.2} s: {}, needs {:.3} m)",
+                        count(m.ineffective_frames.len(), "frame", "frames"),
+                        f.t,
+                        if f.actual_m <= 0.0 {
+                            "crosses the stopping robot's footprint".to_string()
+                        } else {
+                            format!("{:.3} m", f.actual_m)
+                        },
+                        f.required_m
+                    ),
+                },
+            },
+            Measure::TcpZone(z) => MeasureRow {
+                kind: "TCP speed zone",
+                place: format!(
+                    "x {}…{}, y {}…{}, z {}…{} m{}",
+                    fixed(z.min_m[0], 2),
+                    fixed(z.max_m[0], 2),
+                    fixed(z.min_m[1], 2),
+                    fixed(z.max_m[1], 2),
+                    fixed(z.min_m[2], 2),
+                    fixed(z.max_m[2], 2),
+                    z.active_s.map(|w| format!(" during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
+                ),
+                result: m.zone.as_ref().map(zone_setting).unwrap_or_default(),
+            },
+        })
+        .collect()
 }
 
 /// Hazards shown in the table view; JSON and Markdown list them all.
@@ -314,15 +439,20 @@ pub fn render_table(r: &Report) -> String {
         "Se Fr Pr Av",
         "time (s)",
     ]);
-    for (i, h) in r.hazards.iter().take(TABLE_HAZARDS).enumerate() {
+    let shown = &r.hazards[..r.hazards.len().min(TABLE_HAZARDS)];
+    for (i, h) in shown.iter().enumerate() {
         t.add_row(vec![
             (i + 1).to_string(),
             format!("{}{}", h.risk, if h.risk > r.summary.acceptable_level { " !" } else { "" }),
             format!("{} ({})", h.area, h.human),
             h.region.id().to_string(),
             h.link.clone(),
-            contact_name(h.contact).to_string(),
-            format!("{:.3} / {}{}", h.speed_mps, fmt_perm(h.permissible_mps), if h.over_limit { " OVER" } else { "" }),
+            h.contact.word().to_string(),
+            format!(
+                "{}{}",
+                speed_against_limit(h.speed_mps, h.permissible_mps),
+                if h.over_limit { " OVER" } else { "" }
+            ),
             format!("{} {} {} {}", h.severity, h.exposure, h.probability, h.avoidance),
             format!("{:.2} – {:.2}", h.time[0], h.time[1]),
         ]);
@@ -333,42 +463,45 @@ pub fn render_table(r: &Report) -> String {
         out.push_str(&format!("{t}\n"));
         if r.hazards.len() > TABLE_HAZARDS {
             out.push_str(&format!(
-                "... and {} (see --format json or md)\n",
+                "... and {} not shown: `--format md` (the record) or `--format json` lists every hazard with its reason\n",
                 count(r.hazards.len() - TABLE_HAZARDS, "more hazard", "more hazards")
             ));
         }
-        out.push_str("Why (top hazards):\n");
-        for (i, h) in r.hazards.iter().take(5).enumerate() {
-            out.push_str(&format!("  {}. {}\n", i + 1, h.contact_reason));
+        out.push_str("Why (each row's contact type, at its worst frame):\n");
+        for (i, h) in shown.iter().enumerate() {
+            out.push_str(&format!("  {}. t = {:.2} s: {}\n", i + 1, h.worst_time, h.contact_reason));
         }
     }
     if !r.measures.is_empty() {
-        out.push_str(&render_measures(r));
+        let mut t = Table::new();
+        t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["#", "measure", "where", "result"]);
+        for (i, m) in measure_rows(r).into_iter().enumerate() {
+            t.add_row(vec![(i + 1).to_string(), m.kind.to_string(), m.place, m.result]);
+        }
+        out.push_str(&format!("{t}\n"));
     }
     let mut t = Table::new();
     let rows = |s: &Summary| {
         vec![
             format!("{} (acceptable up to {})", s.max_risk, s.acceptable_level),
             format!("{} ({} unacceptable)", s.hazards, s.unacceptable),
-            format!("{} % of the free floor", crate::text::fixed(s.haa_fraction * 100.0, 1)),
-            format!("{} s ({} %)", crate::text::fixed(s.cycle_time, 3), signed(s.cycle_time_increase * 100.0, 1)),
-            format!("{} m³·s", crate::text::fixed(s.tcp_volume_time, 3)),
+            floor_share(s.haa_fraction),
+            format!("{} s ({} %)", fixed(s.cycle_time, 3), signed(s.cycle_time_increase * 100.0, 1)),
+            format!("{} m³·s", fixed(s.tcp_volume_time, 3)),
             if s.accepted { "ACCEPTED".to_string() } else { "NOT ACCEPTED".to_string() },
         ]
     };
-    let names =
-        ["highest risk level", "hazards", "accessible floor", "cycle time", "TCP zone volume × time", "verdict"];
     let after = rows(&r.summary);
     match &r.before {
         Some(b) => {
             t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Summary", "without measures", "with measures"]);
-            for ((n, b), a) in names.iter().zip(rows(b)).zip(after) {
+            for ((n, b), a) in SUMMARY_ROWS.iter().zip(rows(b)).zip(after) {
                 t.add_row(vec![n.to_string(), b, a]);
             }
         }
         None => {
             t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Summary", ""]);
-            for (n, a) in names.iter().zip(after) {
+            for (n, a) in SUMMARY_ROWS.iter().zip(after) {
                 t.add_row(vec![n.to_string(), a]);
             }
         }
@@ -377,7 +510,7 @@ pub fn render_table(r: &Report) -> String {
     let mut t = Table::new();
     t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["Check", "result", "detail"]);
     for c in &r.checks {
-        t.add_row(vec![c.id.to_string(), if c.passed { "pass".into() } else { "FAIL".into() }, c.detail.clone()]);
+        t.add_row(vec![c.id.to_string(), c.result().to_string(), c.detail.clone()]);
     }
     out.push_str(&format!("{t}\n"));
     if !r.notes.is_empty() {
@@ -389,163 +522,29 @@ pub fn render_table(r: &Report) -> String {
     out
 }
 
-/// The Markdown report for a design checklist.
-pub fn render_markdown(r: &Report, cell: &Cell, model: &RiskModel) -> String {
-    let s = &r.summary;
-    let mut md = String::new();
-    md.push_str(&format!("# Risk assessment: {}\n\n", r.cell));
-    md.push_str(&format!(
-        "**Verdict: {}.** Highest risk level {} (acceptable up to {}); {}, {} above the acceptable level.\n\n",
-        if s.accepted { "accepted" } else { "not accepted" },
-        s.max_risk,
-        s.acceptable_level,
-        count(s.hazards, "hazard", "hazards"),
-        s.unacceptable
-    ));
-    md.push_str("## Scope and assumptions\n\n");
-    md.push_str(&format!(
-        "- Cell file: `{}`; robot URDF `{}`.\n",
-        shown_path(&cell.path),
-        shown_path(&cell.file.robot.urdf)
-    ));
-    md.push_str(&format!(
-        "- Effective robot mass m_R = M/2 + m_L = {:.3} kg; smallest robot contact area {:.1} cm².\n",
-        model.effective_mass_kg,
-        cell.file.robot.contact_area_m2 * 1e4
-    ));
-    md.push_str("- Body model: ISO/TS 15066:2016 Annex A (Table A.2 limits, smallest per region; Table A.3 k and m_H; transient limits 2 × quasi-static, none for skull/forehead and face), as carried into ISO 10218-2:2025");
-    md.push_str(if cell.file.risk.body_overrides.is_empty() {
-        ".\n"
-    } else {
-        ", with the cell's per-region overrides.\n"
-    });
-    md.push_str("- Contact type: clamping (quasi-static) when a fixed surface lies along the motion within the ISO 13854 minimum gap of the region plus the stopping travel; otherwise transient. Clamping between robot links is not modelled.\n");
-    md.push_str("- Risk estimation: four factors Se, Fr, Pr, Av and class Cl = Fr + Pr + Av (IEC 62061 Annex A / ISO/TR 14121-2 hybrid method), mapped to levels 1..5 by the matrix below.\n");
-    md.push_str(match model.limits_rule {
-        BiomechanicalLimits::Enforce => "- Biomechanical limits are enforced (`risk.biomechanical_limits: enforce`): a contact faster than its permissible speed is unacceptable whatever the matrix gives (the contact-limiting principle of ISO 10218-2:2025).\n",
-        BiomechanicalLimits::Matrix => "- Biomechanical limits are one factor of the matrix (`risk.biomechanical_limits: matrix`): a contact faster than its permissible speed can still be rated acceptable.\n",
-    });
-    md.push_str("- The limit values are as reproduced by public secondary sources: check them against your licensed copy of the standards. See `docs/risk-model.md` of riskrl for every default and its source.\n\n");
-    md.push_str("Risk matrix (rows Se 4..1, columns Cl 3–4, 5–7, 8–10, 11–13, 14–15):\n\n| Se | 3–4 | 5–7 | 8–10 | 11–13 | 14–15 |\n|---|---|---|---|---|---|\n");
-    for (i, row) in model.matrix.iter().enumerate() {
-        md.push_str(&format!(
-            "| {} | {} |\n",
-            4 - i,
-            row.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" | ")
-        ));
-    }
-    md.push_str("\n## Hazards\n\n");
-    if r.hazards.is_empty() {
-        md.push_str("No possible contact between the moving robot and a person in any area.\n");
-    } else {
-        md.push_str("| # | risk | area (person) | region | link | contact | speed / permissible (m/s) | Se | Fr | Pr | Av | time (s) | why |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-        for (i, h) in r.hazards.iter().enumerate() {
-            md.push_str(&format!(
-                "| {} | {} | {} ({}) | {} | {} | {} | {:.3} / {}{} | {} | {} | {} | {} | {:.2}–{:.2} | {} |\n",
-                i + 1,
-                h.risk,
-                h.area,
-                h.human,
-                h.region.id(),
-                h.link,
-                contact_name(h.contact),
-                h.speed_mps,
-                fmt_perm(h.permissible_mps),
-                if h.over_limit { " **over**" } else { "" },
-                h.severity,
-                h.exposure,
-                h.probability,
-                h.avoidance,
-                h.time[0],
-                h.time[1],
-                h.contact_reason.replace('|', "/")
-            ));
-        }
-    }
-    md.push_str("\n## Checks\n\n");
-    for c in &r.checks {
-        md.push_str(&format!("- [{}] **{}** — {}\n", if c.passed { "x" } else { " " }, c.id, c.detail));
-    }
-    if !r.notes.is_empty() {
-        md.push_str("\n## Notes\n\n");
-        for n in &r.notes {
-            md.push_str(&format!("- {n}\n"));
-        }
-    }
-    md.push_str(&format!(
-        "\n## Figures\n\n- Accessible floor: {:.1} % of the floor not covered by components.\n- Cycle time: {:.3} s ({} %).\n",
-        s.haa_fraction * 100.0,
-        s.cycle_time,
-        signed(s.cycle_time_increase * 100.0, 1)
-    ));
-    md
-}
+/// Row names of the summary table.
+const SUMMARY_ROWS: [&str; 6] =
+    ["highest risk level", "hazards", "accessible floor", "cycle time", "TCP zone volume × time", "verdict"];
 
-/// The measures table: each measure and how it fares.
-fn render_measures(r: &Report) -> String {
-    let mut t = Table::new();
-    t.load_style(UTF8_FULL_CONDENSED).set_header(vec!["#", "measure", "where", "result"]);
-    let pts = |p: &[[f64; 2]]| {
-        p.iter().map(|q| format!("({}, {})", fixed(q[0], 2), fixed(q[1], 2))).collect::<Vec<_>>().join(" → ")
-    };
-    for (i, m) in r.measures.iter().enumerate() {
-        let (kind, place, result) = match &m.measure {
-            Measure::PhysicalBarrier(b) => (
-                "fence",
-                pts(&b.points),
-                match &m.hit_by_robot {
-                    Some(h) => format!("HIT by the robot at frame {}", h.frame),
-                    None => "clear of the robot".to_string(),
-                },
-            ),
-            Measure::DetectionBarrier(b) => (
-                "light curtain",
-                format!("{} during {:.2}–{:.2} s", pts(&b.points), b.active_s[0], b.active_s[1]),
-                match m
-                    .ineffective_frames
-                    .iter()
-                    .min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)))
-                {
-                    None if m.effective == Some(false) => "NEVER monitors: its window holds no frame".to_string(),
-                    None => "effective throughout its window".to_string(),
-                    Some(f) => format!(
-                        "NOT effective at {} (worst t = {:.2} s: {}, needs {:.3} m)",
-                        count(m.ineffective_frames.len(), "frame", "frames"),
-                        f.t,
-                        if f.actual_m <= 0.0 {
-                            "crosses the stopping robot's footprint".to_string()
-                        } else {
-                            format!("{:.3} m", f.actual_m)
-                        },
-                        f.required_m
-                    ),
-                },
-            ),
-            Measure::TcpZone(z) => (
-                "TCP speed zone",
-                format!(
-                    "x {}…{}, y {}…{}, z {}…{} m{}",
-                    fixed(z.min_m[0], 2),
-                    fixed(z.max_m[0], 2),
-                    fixed(z.min_m[1], 2),
-                    fixed(z.max_m[1], 2),
-                    fixed(z.min_m[2], 2),
-                    fixed(z.max_m[2], 2),
-                    z.active_s.map(|w| format!(" during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
-                ),
-                match &m.zone {
-                    Some(zs) if zs.frames.is_empty() => "never holds the TCP".to_string(),
-                    Some(zs) => format!(
-                        "slow the motion to {:.1} % in the zone (TCP at most {:.3} m/s){}",
-                        zs.speed_ratio * 100.0,
-                        zs.tcp_limit_mps,
-                        if zs.feasible { "" } else { " — NO ratio makes the contacts acceptable" }
-                    ),
-                    None => String::new(),
-                },
-            ),
-        };
-        t.add_row(vec![(i + 1).to_string(), kind.to_string(), place, result]);
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speeds_near_their_limit_keep_the_digits_that_tell_them_apart() {
+        assert_eq!(speed_against_limit(0.15482, Some(0.15520)), "0.1548 / 0.1552");
+        assert_eq!(speed_against_limit(0.530, Some(0.155)), "0.530 / 0.155");
+        assert_eq!(speed_against_limit(0.2, Some(0.2)), "0.200 / 0.200");
+        assert_eq!(speed_against_limit(0.3, None), "0.300 / no contact permitted");
     }
-    format!("{t}\n")
+
+    #[test]
+    fn margins_under_one_percent_show_two_significant_digits() {
+        assert_eq!(margin_text(0.15482, Some(0.15520)), "0.24 %");
+        assert_eq!(margin_text(0.5, Some(1.0)), "50.0 %");
+        assert_eq!(margin_text(0.9995, Some(1.0)), "0.050 %");
+        assert_eq!(margin_text(1.5, Some(1.0)), "over by 50.0 %");
+        assert_eq!(margin_text(1.0, Some(1.0)), "0.0 %");
+        assert_eq!(margin_text(0.1, None), "no contact permitted");
+    }
 }

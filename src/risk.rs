@@ -2,7 +2,7 @@
 //! human area — can the point touch that region of a person in that area, how likely
 //! is it (PO), is the contact transient or clamping, how fast is it against the
 //! permissible speed, and what risk level follows from the four factors. Hazards are
-//! the maximal runs of frames with the same (area, region, link).
+//! the maximal runs of frames with the same (area, region, link, contact type).
 //!
 //! One code path serves `assess`, `verify`, the environment and `propose`: what
 //! measures change enters through [`Conditions`].
@@ -502,19 +502,38 @@ impl Contact {
 }
 
 /// A hazard in the report: a maximal run of frames with contacts of one (area, body
-/// region, link).
+/// region, link, contact type). Clamping and free impact of the same link on the same
+/// region are two hazards (crushing and impact, ISO 12100 Annex B), so that every figure
+/// of a hazard comes from one frame: its worst.
 #[derive(Debug, Clone)]
 pub struct Hazard {
     pub area: usize,
     pub region: BodyRegion,
     pub link: usize,
+    /// The contact type of every frame of the run.
+    pub contact: ContactType,
     /// First and last frame (the last is before the first when the run wraps round a cycle).
     pub frames: [usize; 2],
+    /// The worst contact of the run (its cause says why it is of this contact type).
     pub worst: Contact,
-    /// Quasi-static if any frame of the run is.
-    pub contact: ContactType,
-    /// The cause shown: the worst clamping frame's, else the worst frame's.
-    pub cause: ContactCause,
+    /// The frame of `worst`.
+    pub worst_frame: usize,
+}
+
+/// Contact types in the order of the assessment's slots.
+const CONTACT_TYPES: [ContactType; 2] = [ContactType::Transient, ContactType::QuasiStatic];
+
+/// Index of a contact type in [`CONTACT_TYPES`].
+fn contact_slot(c: ContactType) -> usize {
+    match c {
+        ContactType::Transient => 0,
+        ContactType::QuasiStatic => 1,
+    }
+}
+
+/// Slots of one frame's worst contacts: one per (area, region, link, contact type).
+fn slot_count(model: &RiskModel, scene: &Scene) -> usize {
+    model.areas.len() * 12 * scene.robot.links.len() * CONTACT_TYPES.len()
 }
 
 /// The outcome of one assessment.
@@ -843,7 +862,7 @@ pub fn frames_at_or_below(
     cache: &mut FloorCache,
 ) -> bool {
     let prepared = Prepared::new(scene, model, cond, frames, cache);
-    let slots = model.areas.len() * 12 * scene.robot.links.len();
+    let slots = slot_count(model, scene);
     frames
         .par_iter()
         .with_min_len(cache.min_len())
@@ -871,9 +890,8 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
         }
     }
 
-    let n_areas = model.areas.len();
     let n_links = scene.robot.links.len();
-    let slots = n_areas * 12 * n_links;
+    let slots = slot_count(model, scene);
     let key = |t: usize| (t, cond.speed_ratio[t].to_bits(), prepared.state(t).id, cond.surfaces_key);
     let known: Vec<Option<std::sync::Arc<FrameResult>>> =
         (0..n_frames).map(|t| cache.frames.get(&key(t)).cloned()).collect();
@@ -906,21 +924,18 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
         r_entries += fr.r_entries;
     }
     let mut hazards = Vec::new();
+    let types = CONTACT_TYPES.len();
     for s in 0..slots {
-        let (area, rest) = (s / (12 * n_links), s % (12 * n_links));
-        let (region, link) = (BodyRegion::ALL[rest / n_links], rest % n_links);
+        let (area, rest) = (s / (12 * n_links * types), s % (12 * n_links * types));
+        let (region, rest) = (BodyRegion::ALL[rest / (n_links * types)], rest % (n_links * types));
+        let (link, contact) = (rest / types, CONTACT_TYPES[rest % types]);
         let at = |t: usize| results[t].worst[s].as_ref();
         for [first, last] in frame_runs(n_frames, &|t| at(t).is_some(), scene.cycle) {
-            let run = || run_frames(first, last, n_frames).filter_map(at);
-            let Some(worst) = run().reduce(|a, b| if b.worse_than(a) { b } else { a }) else { continue };
-            let clamping = run()
-                .filter(|c| c.cause.contact() == ContactType::QuasiStatic)
-                .reduce(|a, b| if b.worse_than(a) { b } else { a });
-            let (contact, cause) = match clamping {
-                Some(c) => (ContactType::QuasiStatic, c.cause),
-                None => (ContactType::Transient, worst.cause),
-            };
-            hazards.push(Hazard { area, region, link, frames: [first, last], worst: *worst, contact, cause });
+            let worst_at = run_frames(first, last, n_frames)
+                .filter_map(|t| at(t).map(|c| (t, c)))
+                .reduce(|a, b| if b.1.worse_than(a.1) { b } else { a });
+            let Some((worst_frame, worst)) = worst_at else { continue };
+            hazards.push(Hazard { area, region, link, contact, frames: [first, last], worst: *worst, worst_frame });
         }
     }
     hazards.sort_by(|a, b| {
@@ -1062,9 +1077,7 @@ fn assess_frame(
                     _ => ContactCause::Free { gap_m: gap, travel_m: travel },
                 };
                 let contact = cause.contact();
-                // Skull/forehead and face: no speed makes contact acceptable (docs/risk-model.md §6,
-                // ISO/TS 15066 A.3.2), whatever the body model says of their limits.
-                let head = matches!(region, BodyRegion::Skull | BodyRegion::Face);
+                let head = !region.contact_permitted();
                 let speeds = &model.permissible[region.index()];
                 let permissible = if head { None } else { speeds.for_contact(contact) };
                 let rho = if head { None } else { speeds.speed_ratio(contact, speed) };
@@ -1094,7 +1107,7 @@ fn assess_frame(
                     }
                     continue;
                 }
-                let slot = (f * 12 + region.index()) * n_links + link;
+                let slot = ((f * 12 + region.index()) * n_links + link) * CONTACT_TYPES.len() + contact_slot(contact);
                 if worst[slot].is_none_or(|w| c.worse_than(&w)) {
                     worst[slot] = Some(c);
                 }
@@ -1177,7 +1190,31 @@ pub fn cycle_time_s(scene: &Scene, speed_ratio: &[f64]) -> f64 {
 pub struct Check {
     pub id: &'static str,
     pub passed: bool,
+    /// False when there is nothing to check (no fence for `barriers_clear_of_robot`):
+    /// the check then passes, and reports say "not applicable" rather than "pass".
+    pub applicable: bool,
     pub detail: String,
+}
+
+impl Check {
+    /// A check with something to check.
+    pub fn new(id: &'static str, passed: bool, detail: String) -> Check {
+        Check { id, passed, applicable: true, detail }
+    }
+
+    /// A check with nothing to check: `why` says what is missing.
+    pub fn not_applicable(id: &'static str, why: &str) -> Check {
+        Check { id, passed: true, applicable: false, detail: why.to_string() }
+    }
+
+    /// The result column of the tables: `pass`, `FAIL` or `not applicable`.
+    pub fn result(&self) -> &'static str {
+        match (self.applicable, self.passed) {
+            (false, _) => "not applicable",
+            (true, true) => "pass",
+            (true, false) => "FAIL",
+        }
+    }
 }
 
 #[cfg(test)]

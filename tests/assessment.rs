@@ -124,6 +124,9 @@ fn json_report_has_the_documented_keys() {
         "contact_reason",
         "frames",
         "time",
+        "id",
+        "worst_frame",
+        "worst_time",
         "speed_mps",
         "permissible_mps",
         "severity",
@@ -139,7 +142,12 @@ fn json_report_has_the_documented_keys() {
     assert!(ids.contains(&"risks_acceptable") && ids.contains(&"mhaa_reachable"));
     let md = Command::new(env!("CARGO_BIN_EXE_riskrl")).args(["assess", "--format", "md"]).arg(&path).output().unwrap();
     let md = String::from_utf8(md.stdout).unwrap();
-    assert!(md.contains("## Scope and assumptions") && md.contains("## Hazards") && md.contains("## Checks"));
+    assert!(
+        md.contains("## Scope")
+            && md.contains("## Assumptions")
+            && md.contains("## Hazards")
+            && md.contains("## Checks")
+    );
 }
 
 /// The test cell with its waypoint times multiplied by `k`.

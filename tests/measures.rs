@@ -46,7 +46,7 @@ fn fence_clamps(applied: &riskrl::measures::Applied) -> bool {
     let surfaces = &applied.conditions.surfaces.surfaces;
     applied.assessment.hazards.iter().any(|h| {
         h.contact == riskrl::limits::ContactType::QuasiStatic
-            && matches!(h.cause, riskrl::risk::ContactCause::Surface { surface, .. } if surfaces[surface].name.starts_with("fence"))
+            && matches!(h.worst.cause, riskrl::risk::ContactCause::Surface { surface, .. } if surfaces[surface].name.starts_with("fence"))
     })
 }
 

@@ -1,0 +1,877 @@
+//! The Markdown record of `assess` and `verify --format md`: the risk-reduction record
+//! an engineer files and signs (ISO 12100:2010 clause 7, documentation of risk
+//! assessment and risk reduction). It says what was assessed (tool and schema version,
+//! date, command line and a SHA-256 digest of every input file), in which scope, every
+//! hazard with an id that `assess` and `verify` share, the four factors and where each
+//! comes from, which measure acts on which hazard, the assumptions the inputs carry, what
+//! is left to verify on the real cell, and where to sign.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+use crate::body::BodyRegion;
+use crate::cell::{BiomechanicalLimits, Cell, DetectionBarrierSpec, Exposure, SCHEMA_VERSION};
+use crate::error::InputError;
+use crate::limits::ContactType;
+use crate::measures::{Applied, Measure, apply_measures};
+use crate::report::{
+    HazardEntry, Report, Summary, floor_share, hazard_id, margin_text, measure_rows, permissible_text,
+    speed_against_limit,
+};
+use crate::risk::{AVOIDABLE_SPEED_MPS, Assessment, Conditions, RiskModel, cycle_time_s};
+use crate::scene::Scene;
+use crate::text::{count, fixed, shown_path, signed};
+
+/// One input file of the run and its digest.
+#[derive(Debug, Clone)]
+pub struct InputFile {
+    /// What the file is to riskrl: `cell`, `URDF`, `trajectory CSV`, `measures`.
+    pub role: &'static str,
+    pub path: PathBuf,
+    /// SHA-256 of the bytes read, lower-case hex.
+    pub sha256: String,
+}
+
+/// Where a record comes from: enough to repeat the run and to tell whether its inputs
+/// are still the ones assessed.
+#[derive(Debug, Clone)]
+pub struct Provenance {
+    /// The command as typed, the program named `riskrl`.
+    pub command_line: String,
+    /// When the record was made, `YYYY-MM-DD HH:MM:SS UTC`.
+    pub date_utc: String,
+    pub files: Vec<InputFile>,
+}
+
+impl Provenance {
+    /// The provenance of this process's run on `cell` (and the measures file, if any).
+    pub fn of_this_run(cell: &Cell, measures_file: Option<&Path>) -> Result<Provenance, InputError> {
+        let mut files = vec![("cell", cell.path.clone()), ("URDF", cell.file.robot.urdf.clone())];
+        if let Some(csv) = &cell.file.trajectory.csv {
+            files.push(("trajectory CSV", csv.clone()));
+        }
+        if let Some(m) = measures_file {
+            files.push(("measures", m.to_path_buf()));
+        }
+        let files = files
+            .into_iter()
+            .map(|(role, path)| Ok(InputFile { role, sha256: sha256_of(&path, role)?, path }))
+            .collect::<Result<Vec<_>, InputError>>()?;
+        Ok(Provenance {
+            command_line: command_line(std::env::args()),
+            date_utc: utc_date(std::time::SystemTime::now()),
+            files,
+        })
+    }
+}
+
+/// Input files larger than this are not digested: riskrl refuses far smaller ones when
+/// it reads them (16 MB for a URDF or CSV), so no input of a run can be larger.
+const MAX_DIGESTED_BYTES: u64 = 64 * 1024 * 1024;
+
+fn sha256_of(path: &Path, role: &str) -> Result<String, InputError> {
+    let bytes = crate::files::read_capped(path, role, MAX_DIGESTED_BYTES).map_err(|m| InputError::new(path, "", m))?;
+    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// A command line as a person would type it again: the program as `riskrl`, arguments
+/// that a shell would split or expand in single quotes.
+pub fn command_line(args: impl Iterator<Item = String>) -> String {
+    let plain = |a: &str| !a.is_empty() && a.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    std::iter::once("riskrl".to_string())
+        .chain(args.skip(1).map(|a| if plain(&a) { a } else { format!("'{}'", a.replace('\'', "'\\''")) }))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `now` as `YYYY-MM-DD HH:MM:SS UTC` (the proleptic Gregorian calendar, from days
+/// since 1970 by H. Hinnant's `civil_from_days`).
+pub fn utc_date(now: std::time::SystemTime) -> String {
+    let secs = now.duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) as i64;
+    let (days, rest) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC", rest / 3600, rest / 60 % 60, rest % 60)
+}
+
+/// What a record is made from. `report` is the run's report: with the measures when
+/// `measures` is given, else without.
+pub struct RecordInput<'a> {
+    pub cell: &'a Cell,
+    pub scene: &'a Scene,
+    pub model: &'a RiskModel,
+    pub before: &'a Assessment,
+    pub measures: Option<(&'a [Measure], &'a Applied)>,
+    pub report: &'a Report,
+    pub provenance: &'a Provenance,
+}
+
+/// One hazard at its worst over its runs, and the time spans of the runs.
+struct Occurrence<'a> {
+    worst: &'a HazardEntry,
+    spans: Vec<[f64; 2]>,
+}
+
+/// The hazards of a report by id (runs of one hazard merged).
+fn by_id(hazards: &[HazardEntry]) -> BTreeMap<&str, Occurrence<'_>> {
+    let mut out: BTreeMap<&str, Occurrence<'_>> = BTreeMap::new();
+    let rho = |h: &HazardEntry| h.permissible_mps.map_or(f64::INFINITY, |p| h.speed_mps / p);
+    for h in hazards {
+        let o = out.entry(h.id.as_str()).or_insert(Occurrence { worst: h, spans: Vec::new() });
+        if (h.risk, rho(h)) > (o.worst.risk, rho(o.worst)) {
+            o.worst = h;
+        }
+        o.spans.push(h.time);
+    }
+    out
+}
+
+/// The highest level of every hazard id of an assessment.
+fn levels_by_id(a: &Assessment, scene: &Scene, model: &RiskModel) -> BTreeMap<String, u8> {
+    let mut out = BTreeMap::new();
+    for h in &a.hazards {
+        let id = hazard_id(&model.areas[h.area].name, h.region, &scene.robot.links[h.link].name, h.contact);
+        let e = out.entry(id).or_insert(0);
+        *e = (*e).max(h.worst.level);
+    }
+    out
+}
+
+/// How the measures act on one hazard, found by leaving each measure out in turn.
+#[derive(Default)]
+struct Effect {
+    /// Measures whose removal alone raises the hazard's level (1-based).
+    acting: Vec<usize>,
+    /// Measures whose removal alone lowers it or removes it: they create it (a fence
+    /// to be clamped against).
+    creating: Vec<usize>,
+}
+
+/// For every hazard id, the effect of each measure: one re-assessment per measure.
+fn effects(
+    input: &RecordInput,
+    measures: &[Measure],
+    after: &BTreeMap<String, u8>,
+    ids: &BTreeSet<String>,
+) -> BTreeMap<String, Effect> {
+    let mut out: BTreeMap<String, Effect> = ids.iter().map(|id| (id.clone(), Effect::default())).collect();
+    for k in 0..measures.len() {
+        let rest: Vec<Measure> = measures.iter().enumerate().filter(|&(i, _)| i != k).map(|(_, m)| m.clone()).collect();
+        let without = apply_measures(input.cell, input.scene, input.model, &rest);
+        let levels = levels_by_id(&without.assessment, input.scene, input.model);
+        for (id, e) in out.iter_mut() {
+            let (with, alone) = (after.get(id).copied().unwrap_or(0), levels.get(id).copied().unwrap_or(0));
+            if alone > with {
+                e.acting.push(k + 1);
+            } else if alone < with {
+                e.creating.push(k + 1);
+            }
+        }
+    }
+    out
+}
+
+/// Text for a Markdown table cell: no `|` or line break of the user's text breaks the row.
+fn cell_text(s: &str) -> String {
+    s.replace('|', "\\|").replace(['\n', '\r'], " ")
+}
+
+/// The bounds of the severity classes of ρ.
+const SEVERITY_BOUNDS: [f64; 3] = [1.0, 2.0, 4.0];
+
+/// ρ with two decimals, or four where two would round it onto a class bound it is not
+/// on (0.9975 shows as such, not as 1.00).
+fn ratio_text(r: f64) -> String {
+    let short = fixed(r, 2);
+    let on_bound = SEVERITY_BOUNDS.iter().any(|&b| short == fixed(b, 2) && r != b);
+    if on_bound { fixed(r, 4) } else { short }
+}
+
+/// "measure 1", "measures 1 and 2", "measures 1, 2 and 3".
+fn measure_list(ks: &[usize]) -> String {
+    let n: Vec<String> = ks.iter().map(|k| k.to_string()).collect();
+    match n.as_slice() {
+        [one] => format!("measure {one}"),
+        [init @ .., last] => format!("measures {} and {last}", init.join(", ")),
+        [] => String::new(),
+    }
+}
+
+fn exposure_word(e: Exposure) -> &'static str {
+    match e {
+        Exposure::Hourly => "hourly",
+        Exposure::Daily => "daily",
+        Exposure::Weekly => "weekly",
+        Exposure::Yearly => "yearly",
+        Exposure::Rare => "rare",
+    }
+}
+
+/// The Markdown record.
+pub fn render(input: &RecordInput) -> String {
+    let RecordInput { cell, scene, model, before, measures, report, provenance } = *input;
+    let baseline = Conditions::baseline(cell, scene);
+    let before_report = Report::new(cell, scene, model, &baseline, before);
+    let mut md = String::new();
+    let title = if measures.is_some() { "Risk-reduction record" } else { "Risk assessment record" };
+    let _ = writeln!(md, "# {title}: {}\n", cell_text(&report.cell));
+    let s = &report.summary;
+    let (before_hazards, final_hazards) = (by_id(&before_report.hazards), by_id(&report.hazards));
+    let _ = writeln!(
+        md,
+        "**Verdict: {}.** Highest risk level {} (acceptable up to {}); {}, {} above the acceptable level{}.\n",
+        if s.accepted { "accepted" } else { "not accepted" },
+        s.max_risk,
+        s.acceptable_level,
+        count(final_hazards.len(), "hazard", "hazards"),
+        final_hazards.values().filter(|o| o.worst.risk > model.acceptable).count(),
+        if s.accepted { "; every check passed" } else { "" }
+    );
+    header(&mut md, provenance);
+    scope(&mut md, cell, scene);
+    if let Some((list, _)) = measures {
+        measures_section(&mut md, report, list);
+    }
+    md.push_str("## Hazards without measures\n\n");
+    md.push_str("Hazard identification and risk estimation of the cell as designed. Each row is one hazard (a person's body region in an area, a robot link, a contact type) at its worst frame: the contact type, speed, limit, factors and reason all come from that frame. Runs are the spans of the cycle where the contact is possible.\n\n");
+    hazard_table(&mut md, cell, model, &before_hazards);
+    if let Some((list, _)) = measures {
+        risk_reduction(&mut md, input, list, &before_hazards, &final_hazards);
+        md.push_str("## Residual hazards with the measures\n\n");
+        hazard_table(&mut md, cell, model, &final_hazards);
+    }
+    estimation_method(&mut md, model);
+    assumptions(&mut md, input);
+    verification(&mut md, input, &final_hazards);
+    md.push_str("## Checks\n\n| check | result | detail |\n|---|---|---|\n");
+    for c in &report.checks {
+        let _ = writeln!(md, "| {} | {} | {} |", c.id, c.result(), cell_text(&c.detail));
+    }
+    md.push('\n');
+    if !report.notes.is_empty() {
+        md.push_str("## Notes\n\n");
+        for n in &report.notes {
+            let _ = writeln!(md, "- {n}");
+        }
+        md.push('\n');
+    }
+    let before = measures.map(|_| (&before_report.summary, before_hazards.len()));
+    summary(&mut md, (&report.summary, final_hazards.len()), before);
+    sign_off(&mut md);
+    md
+}
+
+fn header(md: &mut String, p: &Provenance) {
+    md.push_str("## Record\n\n| | |\n|---|---|\n");
+    let _ = writeln!(md, "| riskrl | {} |", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(md, "| cell schema | version {SCHEMA_VERSION} |");
+    let _ = writeln!(md, "| date (UTC) | {} |", p.date_utc);
+    let _ = writeln!(md, "| command | `{}` |", p.command_line.replace('`', "'"));
+    md.push_str("\n| input file | path | SHA-256 |\n|---|---|---|\n");
+    for f in &p.files {
+        let _ = writeln!(md, "| {} | `{}` | `{}` |", f.role, cell_text(&shown_path(&f.path)), f.sha256);
+    }
+    md.push_str("\nA file whose digest differs from this table is not the file assessed here.\n\n");
+}
+
+fn scope(md: &mut String, cell: &Cell, scene: &Scene) {
+    md.push_str("## Scope\n\n");
+    let _ = writeln!(
+        md,
+        "- **Operation assessed:** automatic operation of the programmed {} of {} s (`trajectory` of the cell file, {} frames), at the programmed speed except where a measure slows it.",
+        if scene.cycle { "cycle" } else { "path" },
+        fixed(scene.path.duration_s(), 2),
+        scene.frames()
+    );
+    md.push_str("- **People:** those of the cell file's areas:");
+    for a in &cell.file.areas {
+        let human = &cell.file.humans.types[&a.human];
+        let _ = write!(
+            md,
+            " `{}` ({}, {}, exposure {}{});",
+            cell_text(&a.name),
+            cell_text(&a.human),
+            if human.aware { "aware of the robot" } else { "not aware of the robot" },
+            exposure_word(a.exposure),
+            a.during_s.map(|w| format!(", during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
+        );
+    }
+    md.pop();
+    md.push_str(".\n");
+    md.push_str("- **Hazards assessed:** contact of the moving robot with a person: impact and crushing (ISO 12100:2010 Annex B, Table B.1, mechanical hazards). Not assessed: the other mechanical hazards (shearing, cutting, entanglement, drawing-in, stabbing, friction), clamping between robot links, the gripper's own clamping force, and electrical, thermal, noise, vibration, radiation, material and ergonomic hazards.\n");
+    md.push_str("- **Life-cycle phases not covered** (ISO 12100:2010, 5.4): transport, assembly and installation, commissioning, setting, teaching and programming (manual modes), process changeover, cleaning, fault finding and maintenance, decommissioning and dismantling. Assess them separately.\n\n");
+}
+
+fn measures_section(md: &mut String, report: &Report, list: &[Measure]) {
+    md.push_str("## Measures\n\n| # | measure | where | result |\n|---|---|---|---|\n");
+    for (i, m) in measure_rows(report).into_iter().enumerate() {
+        let _ = writeln!(md, "| {} | {} | {} | {} |", i + 1, m.kind, cell_text(&m.place), cell_text(&m.result));
+    }
+    if list.iter().any(|m| matches!(m, Measure::TcpZone(_))) {
+        md.push_str("\nA TCP zone's share applies to the whole motion (every joint, every link) while the TCP is in the zone, as a speed override does; the TCP speed it gives is for information. Configured as a bare TCP speed cap at that value, the zone would leave the slower parts of the motion faster than assessed.\n");
+    }
+    md.push('\n');
+}
+
+/// The table of hazards (one row per id, at its worst).
+fn hazard_table(md: &mut String, cell: &Cell, model: &RiskModel, hazards: &BTreeMap<&str, Occurrence>) {
+    if hazards.is_empty() {
+        md.push_str("No possible contact between the moving robot and a person in any area.\n\n");
+        return;
+    }
+    md.push_str("| id | ISO 12100 hazard | who | worst at | runs (s) | speed / permissible (m/s) | Se | Fr | Pr | Av | level | why |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut rows: Vec<&Occurrence> = hazards.values().collect();
+    rows.sort_by_key(|o| std::cmp::Reverse((o.worst.risk, o.worst.severity)));
+    for o in rows {
+        let h = o.worst;
+        let area = model.areas.iter().find(|a| a.name == h.area);
+        let aware = area.is_some_and(|a| a.aware);
+        let exposure = cell.file.areas.iter().find(|a| a.name == h.area).map(|a| exposure_word(a.exposure));
+        let rho = h.permissible_mps.map(|p| h.speed_mps / p);
+        let se = match rho {
+            Some(r) => format!("{} (ρ {})", h.severity, ratio_text(r)),
+            None => format!("{} (head)", h.severity),
+        };
+        let av = format!(
+            "{} ({}, {} 0.25 m/s{})",
+            h.avoidance,
+            if aware { "aware" } else { "unaware" },
+            if h.speed_mps <= AVOIDABLE_SPEED_MPS { "≤" } else { ">" },
+            if h.contact == ContactType::QuasiStatic { ", clamped" } else { "" }
+        );
+        let spans: Vec<String> = o.spans.iter().map(|t| format!("{:.2}–{:.2}", t[0], t[1])).collect();
+        let _ = writeln!(
+            md,
+            "| `{}` | {} ({}) | {} in `{}` | t = {:.2} s (frame {}) | {} | {}{} | {} | {} ({}) | {} (PO {}) | {} | {}{} | {} |",
+            cell_text(&h.id),
+            h.contact.iso12100_hazard(),
+            h.contact.word(),
+            cell_text(&h.human),
+            cell_text(&h.area),
+            h.worst_time,
+            h.worst_frame,
+            spans.join(", "),
+            speed_against_limit(h.speed_mps, h.permissible_mps),
+            if h.over_limit { " **over**" } else { "" },
+            se,
+            h.exposure,
+            exposure.unwrap_or("?"),
+            h.probability,
+            fixed(h.po, 2),
+            av,
+            h.risk,
+            if h.risk > model.acceptable { " **!**" } else { "" },
+            cell_text(&h.contact_reason)
+        );
+    }
+    md.push('\n');
+}
+
+fn risk_reduction(
+    md: &mut String,
+    input: &RecordInput,
+    list: &[Measure],
+    before: &BTreeMap<&str, Occurrence>,
+    after: &BTreeMap<&str, Occurrence>,
+) {
+    let ids: BTreeSet<String> = before.keys().chain(after.keys()).map(|s| s.to_string()).collect();
+    let after_levels: BTreeMap<String, u8> = after.iter().map(|(id, o)| (id.to_string(), o.worst.risk)).collect();
+    let effects = effects(input, list, &after_levels, &ids);
+    md.push_str("## Risk reduction\n\n");
+    md.push_str("Each hazard's level without and with the measures. A measure acts on a hazard when, with that one measure left out, the hazard's level would be higher (one re-assessment per measure).\n\n");
+    md.push_str("| id | before | after | measures acting |\n|---|---|---|---|\n");
+    let level = |m: &BTreeMap<&str, Occurrence>, id: &str| m.get(id).map(|o| o.worst.risk);
+    let mut rows: Vec<&String> = ids.iter().collect();
+    rows.sort_by_key(|id| (std::cmp::Reverse(level(after, id)), std::cmp::Reverse(level(before, id))));
+    for id in rows {
+        let (b, a) = (level(before, id), level(after, id));
+        let e = &effects[id.as_str()];
+        let acting = match (b, a) {
+            (Some(_), None) if !e.acting.is_empty() => format!("eliminated by {}", measure_list(&e.acting)),
+            (Some(_), None) => {
+                "eliminated by the measures together (leaving out any one alone does not bring it back)".into()
+            }
+            (None, Some(_)) if !e.creating.is_empty() => format!("new: created by {}", measure_list(&e.creating)),
+            (None, Some(_)) => "new with the measures".into(),
+            _ if !e.acting.is_empty() => measure_list(&e.acting),
+            (Some(b), Some(a)) if a < b => "the measures together (no single one alone)".into(),
+            _ => "none".into(),
+        };
+        let acting = if !e.creating.is_empty() && b.is_some() {
+            format!("{acting}; raised by {}", measure_list(&e.creating))
+        } else {
+            acting
+        };
+        let show = |l: Option<u8>, eliminated: bool| match l {
+            Some(l) => l.to_string(),
+            None if eliminated => "eliminated".into(),
+            None => "—".into(),
+        };
+        let _ = writeln!(md, "| `{}` | {} | {} | {} |", cell_text(id), show(b, false), show(a, b.is_some()), acting);
+    }
+    md.push('\n');
+}
+
+fn estimation_method(md: &mut String, model: &RiskModel) {
+    md.push_str("## Risk estimation method\n\n");
+    md.push_str("- **Se** (severity) from ρ = speed / permissible speed (ISO/TS 15066:2016 Annex A, transient or quasi-static limit by contact type): ρ ≤ 1 → 1, ≤ 2 → 2, ≤ 4 → 3, above → 4; skull/forehead and face → 4 at any speed (no contact permitted).\n");
+    md.push_str("- **Fr** (exposure) from the area's `exposure`: hourly and daily 5, weekly 4, yearly 3, rare 2 (IEC 62061 Annex A).\n");
+    md.push_str("- **Pr** (probability) from PO, the share of the region's reach disc (floor within reach of the robot point) that the person can stand on: ≤ 0.05 → 1, ≤ 0.2 → 2, ≤ 0.5 → 3, ≤ 0.8 → 4, above → 5.\n");
+    let _ = writeln!(
+        md,
+        "- **Av** (avoidance): an aware person and a robot at most {AVOIDABLE_SPEED_MPS} m/s → 1, one of the two → 3, neither → 5; clamping adds 2 (at most 5): a clamped person cannot step back."
+    );
+    md.push_str("- **Level** from Se and the class Cl = Fr + Pr + Av by the matrix (rows Se 4..1, columns Cl 3–4, 5–7, 8–10, 11–13, 14–15; IEC 62061 Annex A / ISO/TR 14121-2 hybrid method):\n\n| Se | 3–4 | 5–7 | 8–10 | 11–13 | 14–15 |\n|---|---|---|---|---|---|\n");
+    for (i, row) in model.matrix.iter().enumerate() {
+        let cells: Vec<String> = row.iter().map(|l| l.to_string()).collect();
+        let _ = writeln!(md, "| {} | {} |", 4 - i, cells.join(" | "));
+    }
+    md.push('\n');
+    md.push_str(match model.limits_rule {
+        BiomechanicalLimits::Enforce => "Biomechanical limits are enforced (`risk.biomechanical_limits: enforce`): a contact faster than its permissible speed is rated unacceptable whatever the matrix gives (the contact-limiting principle of ISO 10218-2:2025).\n\n",
+        BiomechanicalLimits::Matrix => "Biomechanical limits are one factor of the matrix (`risk.biomechanical_limits: matrix`): a contact faster than its permissible speed can still be rated acceptable; under the contact-limiting principle of ISO 10218-2:2025 an auditor may not accept it.\n\n",
+    });
+}
+
+/// The stopping data, the curtain device data, the sampling against its rules, and
+/// what the model leaves out: each from the inputs of this run.
+fn assumptions(md: &mut String, input: &RecordInput) {
+    let (cell, scene, model) = (input.cell, input.scene, input.model);
+    let r = &cell.file.robot;
+    md.push_str("## Assumptions\n\n### Robot and stopping\n\n");
+    let _ = writeln!(
+        md,
+        "- Effective robot mass m_R = M/2 + m_L = {} kg (payload m_L {} kg); smallest robot contact area {} cm² for every link.",
+        fixed(model.effective_mass_kg, 3),
+        fixed(r.payload_kg, 3),
+        fixed(r.contact_area_m2 * 1e4, 2)
+    );
+    let comments = crate::cell::read_small_file(&cell.path, "cell file")
+        .map(|text| StoppingComments::of(&text))
+        .unwrap_or_default();
+    let stated = |key: &Option<String>, comments: &[String], what: &str| match (key, comments.is_empty()) {
+        (Some(s), _) => format!("source as the cell file states it: \"{}\"", cell_text(s)),
+        (None, false) => format!("the cell file says, in its comments: \"{}\"", cell_text(&comments.join(" "))),
+        (None, true) => format!("the cell file does not state where {what} from"),
+    };
+    let _ = writeln!(
+        md,
+        "- Stopping data (`robot.stopping`): {}. riskrl models a category 1 stop (controlled braking): data of another stop category stand in for it.",
+        stated(
+            &r.stopping.source,
+            &comments.block,
+            "they come (`robot.stopping.source`): record the manual, page, stop category, speed, extension and payload"
+        )
+    );
+    for (joint, c) in &r.stopping.joints {
+        let _ = writeln!(
+            md,
+            "  - `{}`: brakes in {} s through {} rad at {} rad/s",
+            cell_text(joint),
+            fixed(c.time_s, 3),
+            fixed(c.angle_rad, 3),
+            fixed(c.at_speed_rad_s, 3)
+        );
+    }
+    let uncharted: Vec<&str> =
+        cell.waypoints.joints.iter().filter(|j| !r.stopping.joints.contains_key(*j)).map(|j| j.as_str()).collect();
+    if !uncharted.is_empty() {
+        let slowest = r.stopping.joints.values().map(|j| j.time_s).fold(0.0, f64::max);
+        let _ = writeln!(
+            md,
+            "  - not charted, braked in the slowest charted time ({} s) scaled by speed: {}",
+            fixed(slowest, 3),
+            uncharted.iter().map(|j| format!("`{}`", cell_text(j))).collect::<Vec<_>>().join(", ")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "- Reaction time t_r = {} s (`robot.stopping.reaction_time`; riskrl has no default for it): {}.",
+        fixed(r.stopping.reaction_time_s, 3),
+        stated(
+            &r.stopping.reaction_time_source,
+            &comments.reaction_time,
+            "it comes (`robot.stopping.reaction_time_source`): measure it for your safety controller"
+        )
+    );
+    let stops = &scene.stop_time_s;
+    let _ = writeln!(
+        md,
+        "- Stop time T_s at the programmed speed: {}–{} s over the cycle.\n",
+        fixed(stops.iter().copied().fold(f64::INFINITY, f64::min), 3),
+        fixed(stops.iter().copied().fold(0.0, f64::max), 3)
+    );
+    md.push_str("### Body model and contact type\n\n");
+    let _ = writeln!(
+        md,
+        "- Body model: ISO/TS 15066:2016 Annex A (Table A.2 limits, smallest per region; Table A.3 k and m_H; transient limits 2 × quasi-static; no contact permitted for skull/forehead and face), as carried into ISO 10218-2:2025{}. The values are as public secondary sources reproduce them: check them against your licensed copy.",
+        if cell.file.risk.body_overrides.is_empty() { "" } else { ", with the cell's per-region overrides" }
+    );
+    md.push_str("- Contact type: clamping (quasi-static, a crushing hazard) when a fixed surface lies along the motion within the ISO 13854 minimum gap of the region plus the stopping travel; otherwise transient (an impact hazard).\n\n");
+    if let Some((_, applied)) = input.measures
+        && !applied.curtains.is_empty()
+    {
+        light_curtains(md, &cell.file.measures.detection_barrier, applied);
+    }
+    sampling(md, cell, scene, model);
+    md.push_str("### Not modelled\n\n");
+    for line in NOT_MODELLED {
+        let _ = writeln!(md, "- {line}");
+    }
+    md.push_str("\nriskrl's `docs/risk-model.md` §12 gives each of these with its source.\n\n");
+}
+
+/// The comments a cell file carries on its stopping data, for files that say where the
+/// data come from only in comments (as the shipped examples do): those of the
+/// `stopping:` block and the ones just above it, the reaction time's apart.
+#[derive(Debug, Default, PartialEq)]
+struct StoppingComments {
+    block: Vec<String>,
+    reaction_time: Vec<String>,
+}
+
+impl StoppingComments {
+    fn of(text: &str) -> StoppingComments {
+        let lines: Vec<&str> = text.lines().collect();
+        let indent = |l: &str| l.len() - l.trim_start().len();
+        let comment_only = |l: &str| l.trim_start().starts_with('#');
+        let mut out = StoppingComments::default();
+        let Some(start) = lines.iter().position(|l| {
+            let t = l.trim_start();
+            !comment_only(l) && (t == "stopping:" || t.starts_with("stopping:") && t[9..].trim_start().starts_with('#'))
+        }) else {
+            return out;
+        };
+        let base = indent(lines[start]);
+        let above = lines[..start].iter().rev().take_while(|l| comment_only(l) && indent(l) == base).count();
+        out.block.extend(lines[start - above..start].iter().filter_map(|l| comment_of(l)));
+        out.block.extend(comment_of(lines[start]));
+        // The lines below with a deeper indent (or blank) are the block's; a comment-only
+        // line indented past the key before it continues that key's comment.
+        let mut in_reaction = false;
+        let mut key_indent = base;
+        for l in lines[start + 1..].iter().take_while(|l| l.trim().is_empty() || indent(l) > base) {
+            if l.trim().is_empty() {
+                continue;
+            }
+            if !comment_only(l) {
+                key_indent = indent(l);
+                in_reaction = l.trim_start().starts_with("reaction_time:");
+            } else if indent(l) <= key_indent {
+                in_reaction = false;
+            }
+            let Some(c) = comment_of(l) else { continue };
+            if in_reaction { out.reaction_time.push(c) } else { out.block.push(c) }
+        }
+        out
+    }
+}
+
+/// The comment of a YAML line (after a `#` outside quotes), trimmed; `None` without one.
+fn comment_of(line: &str) -> Option<String> {
+    let (mut single, mut double) = (false, false);
+    let mut prev = ' ';
+    for (i, c) in line.char_indices() {
+        match c {
+            '\'' if !double => single = !single,
+            '"' if !single => double = !double,
+            '#' if !single && !double && prev.is_whitespace() => {
+                let text = line[i + 1..].trim();
+                return (!text.is_empty()).then(|| text.to_string());
+            }
+            _ => {}
+        }
+        prev = c;
+    }
+    None
+}
+
+/// What the model does not cover (docs/risk-model.md §12), one line each.
+const NOT_MODELLED: [&str; 10] = [
+    "Effective mass depending on pose and direction (ISO/TS 15066 Annex A.3 gives the better estimate): one m_R for every contact.",
+    "Clamping between robot links or against a second robot; the gripper's own clamping force.",
+    "Sharp edges, wedges and tool geometry: only blunt contact, with one smallest contact area for every link.",
+    "Children and small persons: the limits, gaps and reaches are for adults.",
+    "Postures other than standing upright on the floor (kneeling, bending, climbing, hand-held tools); reach passes over components and fences.",
+    "Contacts between frames, and speeds other than the finite difference between frames (full speed, person standing still).",
+    "Stopping at other speeds, extensions and payloads than the one chart point per joint; brake wear.",
+    "ISO 13855:2024, scanners and parallel approach; reaching over, under or round a light curtain; a person left behind a curtain.",
+    "Fence height (reach goes over fences) and the ISO 13857 distances; a fence hit between frames or by the stopping robot.",
+    "Measurement: riskrl predicts; it does not replace measuring forces and pressures on the real cell.",
+];
+
+/// Device data against riskrl's placeholders, and S required against actual.
+fn light_curtains(md: &mut String, db: &DetectionBarrierSpec, applied: &Applied) {
+    let d = DetectionBarrierSpec::default();
+    let flag =
+        |same: bool| if same { " — riskrl's placeholder default: use your device's datasheet value" } else { "" };
+    md.push_str("### Light curtains\n\n");
+    let _ = writeln!(
+        md,
+        "- Device data (`measures.detection_barrier`): response time {} s{}; detection capability d = {} mm{}; switching time {} s{}.",
+        fixed(db.response_time_s, 3),
+        flag(db.response_time_s == d.response_time_s),
+        fixed(db.resolution_m * 1e3, 0),
+        flag(db.resolution_m == d.resolution_m),
+        fixed(db.switching_time_s, 3),
+        flag(db.switching_time_s == d.switching_time_s)
+    );
+    let _ = writeln!(
+        md,
+        "- Minimum distance S by ISO 13855:{} (orthogonal approach), for T = response + switching + the robot's stop time at each frame and its neighbours:",
+        db.iso13855.year()
+    );
+    for c in &applied.curtains {
+        let tightest =
+            c.frames.iter().min_by(|a, b| (a.actual_m - a.required_m).total_cmp(&(b.actual_m - b.required_m)));
+        let _ = match tightest {
+            Some(f) => writeln!(
+                md,
+                "  - measure {}: tightest at t = {:.2} s: S required {} m, actual {} m from the stopping robot ({} {} m, {})",
+                c.measure + 1,
+                f.t,
+                fixed(f.required_m, 3),
+                fixed(f.actual_m, 3),
+                if f.effective { "margin" } else { "SHORT by" },
+                fixed((f.actual_m - f.required_m).abs(), 3),
+                count(c.frames.len(), "frame judged", "frames judged")
+            ),
+            None => writeln!(md, "  - measure {}: its window holds no frame", c.measure + 1),
+        };
+    }
+    md.push('\n');
+}
+
+/// Grid cell edge at or under which PO and the clearance test resolve (docs/risk-model.md §14), m.
+const GRID_RULE_M: f64 = 0.05;
+
+/// Frames and grid against the rules of riskrl's checklist (docs/risk-model.md §14).
+fn sampling(md: &mut String, cell: &Cell, scene: &Scene, model: &RiskModel) {
+    md.push_str("### Sampling\n\n");
+    let reach = BodyRegion::ALL.iter().map(|r| model.body.get(*r).reach_m()).fold(f64::INFINITY, f64::min);
+    let peak = scene.point_vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let cycle = cycle_time_s(scene, &vec![1.0; scene.frames()]);
+    let needed = (cycle * peak / reach - 1e-9).ceil().max(1.0) as usize;
+    let frames = scene.frames();
+    let _ = writeln!(
+        md,
+        "- Frames: {frames}; the rule N_T ≥ cycle × peak point speed / smallest reach = {} s × {} m/s / {} m asks for at least {needed}: {}. Contacts between frames are not seen; rerun with twice as many frames and check that the result holds.",
+        fixed(cycle, 2),
+        fixed(peak, 3),
+        fixed(reach, 2),
+        if frames >= needed {
+            "met".to_string()
+        } else {
+            format!("**not met**: set `trajectory.frames` to {needed} or more")
+        }
+    );
+    let _ = writeln!(
+        md,
+        "- Grid: {} m cells ({} × {}); the rule asks for {GRID_RULE_M} m or finer so that PO and the clearance test resolve: {}.",
+        fixed(cell.grid.cell_m, 3),
+        cell.grid.nx,
+        cell.grid.ny,
+        if cell.grid.cell_m <= GRID_RULE_M + 1e-12 { "met" } else { "**not met**" }
+    );
+    let _ = writeln!(md, "- Robot surface: {} points sampled on the surface.\n", scene.points.len());
+}
+
+fn verification(md: &mut String, input: &RecordInput, hazards: &BTreeMap<&str, Occurrence>) {
+    let model = input.model;
+    md.push_str("## Verification\n\n### Margins to the limits\n\n");
+    if hazards.is_empty() {
+        md.push_str("No contact remains.\n\n");
+    } else {
+        md.push_str("Each remaining hazard's speed at its worst frame against its permissible speed, thinnest margin first.\n\n| id | contact | speed / permissible (m/s) | margin |\n|---|---|---|---|\n");
+        let mut rows: Vec<&HazardEntry> = hazards.values().map(|o| o.worst).collect();
+        let margin = |h: &HazardEntry| h.permissible_mps.map_or(f64::NEG_INFINITY, |p| 1.0 - h.speed_mps / p);
+        rows.sort_by(|a, b| margin(a).total_cmp(&margin(b)));
+        for h in rows {
+            let _ = writeln!(
+                md,
+                "| `{}` | {} | {} | {} |",
+                cell_text(&h.id),
+                h.contact.word(),
+                speed_against_limit(h.speed_mps, h.permissible_mps),
+                margin_text(h.speed_mps, h.permissible_mps)
+            );
+        }
+        md.push('\n');
+    }
+    md.push_str("### Force and pressure measurements to make\n\n");
+    md.push_str("The contacts this record accepts because they stay within their biomechanical limits are predictions. Measure each on the real cell (ISO/TS 15066:2016 Annex A; e.g. the method of DGUV FB HM-080) at the speed and place given, against the limits of the body model:\n\n");
+    let accepted: Vec<&HazardEntry> = hazards
+        .values()
+        .map(|o| o.worst)
+        .filter(|h| h.risk <= model.acceptable && h.permissible_mps.is_some() && !h.over_limit)
+        .collect();
+    if accepted.is_empty() {
+        md.push_str("None: no accepted contact remains.\n\n");
+    } else {
+        md.push_str(
+            "| id | where and when | speed (m/s) | force limit (N) | pressure limit (N/cm²) |\n|---|---|---|---|---|\n",
+        );
+        for h in accepted {
+            let limits = model.body.get(h.region);
+            let (force, pressure) = match h.contact {
+                ContactType::QuasiStatic => {
+                    (Some(limits.quasi_static_force_n()), Some(limits.quasi_static_pressure_n_per_cm2()))
+                }
+                ContactType::Transient => (limits.transient_force_n(), limits.transient_pressure_n_per_cm2()),
+            };
+            let show = |v: Option<f64>| v.map(|v| fixed(v, 0)).unwrap_or_else(|| permissible_text(None));
+            let _ = writeln!(
+                md,
+                "| `{}` | `{}` on the {} of the {} in `{}`, t = {:.2} s | {} | {} | {} |",
+                cell_text(&h.id),
+                cell_text(&h.link),
+                h.region.label().to_lowercase(),
+                cell_text(&h.human),
+                cell_text(&h.area),
+                h.worst_time,
+                fixed(h.speed_mps, 3),
+                show(force),
+                show(pressure)
+            );
+        }
+        md.push('\n');
+    }
+    safety_functions(md, input);
+}
+
+/// The safety functions whose Performance Level the assessment relies on, with columns
+/// for the engineer to fill in.
+fn safety_functions(md: &mut String, input: &RecordInput) {
+    md.push_str("### Safety functions the result relies on\n\n");
+    md.push_str("Each must be implemented by the safety-related parts of the control system at the Performance Level the risk assessment requires (PL_r, ISO 13849-1); fill in PL_r and the PL achieved.\n\n| safety function | measure | what the assessment assumes | PL_r | PL achieved |\n|---|---|---|---|---|\n");
+    let r = &input.cell.file.robot;
+    let _ = writeln!(
+        md,
+        "| speed limiting | all | no point of the robot moves faster than assessed (the program's speeds{}) | | |",
+        if input.measures.is_some_and(|(l, _)| l.iter().any(|m| matches!(m, Measure::TcpZone(_)))) {
+            ", times the zones' shares"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        md,
+        "| protective stop (category 1) | all | the stopping data above: reaction {} s and the charted braking | | |",
+        fixed(r.stopping.reaction_time_s, 3)
+    );
+    let Some((list, applied)) = input.measures else {
+        md.push('\n');
+        return;
+    };
+    for (i, m) in list.iter().enumerate() {
+        let k = i + 1;
+        let _ = match m {
+            Measure::TcpZone(_) => {
+                let share = applied.zones.iter().find(|z| z.measure == i).map(|z| fixed(z.speed_ratio * 100.0, 1));
+                writeln!(
+                    md,
+                    "| safety-rated TCP position monitoring and reduced speed | {k} | while the TCP is in the zone, the whole motion at {} % of the programmed speed | | |",
+                    share.unwrap_or_else(|| "?".into())
+                )
+            }
+            Measure::DetectionBarrier(b) => writeln!(
+                md,
+                "| presence detection by the light curtain (IEC 61496 ESPE) triggering the protective stop{} | {k} | monitoring {:.2}–{:.2} s at the device data above | | |",
+                if b.active_s[1] - b.active_s[0] < input.scene.path.duration_s() - 1e-9 {
+                    ", with monitoring switched by the cycle"
+                } else {
+                    ""
+                },
+                b.active_s[0],
+                b.active_s[1]
+            ),
+            // A fence is a guard (ISO 14120), not a control function: its door interlock,
+            // if it has one, is not modelled.
+            Measure::PhysicalBarrier(_) => writeln!(
+                md,
+                "| none (fixed guard, ISO 14120; an interlocked door in it is not modelled) | {k} | stands where the measures file says, {} m high | | |",
+                fixed(input.cell.file.measures.physical_barrier.height_m, 2)
+            ),
+        };
+    }
+    md.push('\n');
+}
+
+/// The summary figures, with and without measures; each with its number of hazards.
+fn summary(md: &mut String, last: (&Summary, usize), before: Option<(&Summary, usize)>) {
+    md.push_str("## Figures\n\n");
+    let line = |(s, hazards): (&Summary, usize)| {
+        format!(
+            "highest level {}, {}, accessible floor {}, cycle time {} s ({} %)",
+            s.max_risk,
+            count(hazards, "hazard", "hazards"),
+            floor_share(s.haa_fraction),
+            fixed(s.cycle_time, 3),
+            signed(s.cycle_time_increase * 100.0, 1)
+        )
+    };
+    if let Some(b) = before {
+        let _ = writeln!(md, "- Without measures: {}.", line(b));
+        let _ = writeln!(md, "- With measures: {}.", line(last));
+    } else {
+        let _ = writeln!(md, "- {}.", line(last));
+    }
+    md.push('\n');
+}
+
+fn sign_off(md: &mut String) {
+    md.push_str("## Sign-off\n\n");
+    md.push_str("| role | name | signature | date |\n|---|---|---|---|\n");
+    for role in ["assessed by", "reviewed by", "approved by"] {
+        let _ = writeln!(md, "| {role} | | | |");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_are_utc_calendar_dates() {
+        let at = |s: u64| utc_date(std::time::UNIX_EPOCH + std::time::Duration::from_secs(s));
+        assert_eq!(at(0), "1970-01-01 00:00:00 UTC");
+        // 2000-02-29 (a leap day of a century year) 12:34:56.
+        assert_eq!(at(951_827_696), "2000-02-29 12:34:56 UTC");
+        assert_eq!(at(1_735_689_599), "2024-12-31 23:59:59 UTC");
+    }
+
+    #[test]
+    fn command_lines_read_as_typed() {
+        let args = ["/x/target/release/riskrl", "verify", "a b.yaml", "--measures", "it's.yaml"].map(String::from);
+        assert_eq!(command_line(args.into_iter()), "riskrl verify 'a b.yaml' --measures 'it'\\''s.yaml'");
+    }
+
+    #[test]
+    fn stopping_comments_are_read_from_the_block_and_above_it() {
+        let text = "robot:\n  payload: 2 # kg\n  # chart stands in\n  stopping:\n    reaction_time: 0.05 # s, assumed\n                        # not measured\n    joints:\n                        # from the manual\n      j1: { time: 0.2 } # J1 \"#1\"\ntrajectory: # not this\n";
+        let c = StoppingComments::of(text);
+        assert_eq!(c.block, ["chart stands in", "from the manual", "J1 \"#1\""]);
+        assert_eq!(c.reaction_time, ["s, assumed", "not measured"]);
+        assert_eq!(
+            StoppingComments::of("robot:\n  stopping: { reaction_time: 0.05, joints: {} }\n"),
+            StoppingComments::default()
+        );
+    }
+
+    #[test]
+    fn measure_lists_read_as_words() {
+        assert_eq!(measure_list(&[2]), "measure 2");
+        assert_eq!(measure_list(&[1, 2]), "measures 1 and 2");
+        assert_eq!(measure_list(&[1, 2, 3]), "measures 1, 2 and 3");
+    }
+}

@@ -1,0 +1,335 @@
+//! The Markdown risk-reduction record (`verify --format md`) and the report rows an
+//! engineer signs: one test per finding of the review of the shipped examples, and a
+//! golden record per example.
+//!
+//! The golden files are `tests/golden/<example>.verify.md`. After a deliberate change
+//! of the record, rewrite them with `RISKRL_BLESS=1 cargo test --release --test record`
+//! and review the diff before committing it.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+
+const EXAMPLES: [&str; 2] = ["workspace-sharing", "direct-collaboration"];
+
+/// `riskrl ARGS` run from the checkout, with the paths of the examples relative to it
+/// (as a user in the checkout types them), so that the record names stable paths.
+fn riskrl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_riskrl"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("riskrl runs")
+}
+
+fn stdout(out: &Output) -> String {
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout.clone()).expect("UTF-8")
+}
+
+fn cell(name: &str) -> String {
+    format!("examples/{name}/cell.yaml")
+}
+
+fn measures(name: &str) -> String {
+    format!("examples/{name}/measures.yaml")
+}
+
+fn verify(name: &str, format: &str) -> String {
+    stdout(&riskrl(&["verify", &cell(name), "--measures", &measures(name), "--format", format]))
+}
+
+fn assess(name: &str, format: &str) -> String {
+    stdout(&riskrl(&["assess", &cell(name), "--format", format]))
+}
+
+fn json(text: &str) -> Value {
+    serde_json::from_str(text).expect("JSON")
+}
+
+/// The record with the lines that change from run to run (tool version, date) replaced.
+fn normalised(record: &str) -> String {
+    record
+        .lines()
+        .map(|l| {
+            if l.starts_with("| riskrl | ") {
+                "| riskrl | VERSION |".to_string()
+            } else if l.starts_with("| date (UTC) | ") {
+                "| date (UTC) | DATE |".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}
+
+#[test]
+fn verify_records_match_their_golden_files() {
+    for name in EXAMPLES {
+        let got = normalised(&verify(name, "md"));
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/golden/{name}.verify.md"));
+        if std::env::var_os("RISKRL_BLESS").is_some_and(|v| v == "1") {
+            std::fs::write(&path, &got).expect("write the golden file");
+            continue;
+        }
+        let want = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+            panic!("{}: {e}; write it with RISKRL_BLESS=1 cargo test --release --test record", path.display())
+        });
+        if got != want {
+            let line = got.lines().zip(want.lines()).position(|(a, b)| a != b).unwrap_or(got.lines().count());
+            panic!(
+                "{name}: the record differs from {} from line {}:\n  got:  {}\n  want: {}\nIf the change is meant, rewrite it with RISKRL_BLESS=1 cargo test --release --test record and review the diff.",
+                path.display(),
+                line + 1,
+                got.lines().nth(line).unwrap_or("(end)"),
+                want.lines().nth(line).unwrap_or("(end)")
+            );
+        }
+    }
+}
+
+#[test]
+fn verify_record_has_the_measures_both_columns_and_its_own_title() {
+    for name in EXAMPLES {
+        let md = verify(name, "md");
+        assert!(md.starts_with("# Risk-reduction record: "), "{name}");
+        for section in
+            ["## Measures", "## Hazards without measures", "## Risk reduction", "## Residual hazards with the measures"]
+        {
+            assert!(md.contains(&format!("\n{section}\n")), "{name}: no {section}");
+        }
+        assert!(md.contains("| 1 | "), "{name}: the measures table has no rows");
+        let plain = assess(name, "md");
+        assert!(plain.starts_with("# Risk assessment record: "), "{name}");
+        assert!(!plain.contains("## Risk reduction"), "{name}: assess without measures has no reduction");
+    }
+}
+
+/// The hazard ids in the first column of the rows of `section` of a record.
+fn ids_in(md: &str, section: &str) -> Vec<String> {
+    let start = md.find(&format!("\n{section}\n")).unwrap_or_else(|| panic!("no {section}"));
+    let rest = &md[start + section.len() + 2..];
+    let body = &rest[..rest.find("\n## ").unwrap_or(rest.len())];
+    body.lines().filter_map(|l| l.strip_prefix("| `")).map(|l| l[..l.find('`').unwrap()].to_string()).collect()
+}
+
+#[test]
+fn hazard_ids_are_shared_by_assess_and_verify_and_eliminated_hazards_stay() {
+    for name in EXAMPLES {
+        let assessed: Value = json(&assess(name, "json"));
+        let verified: Value = json(&verify(name, "json"));
+        let ids = |v: &Value| {
+            v["hazards"].as_array().unwrap().iter().map(|h| h["id"].as_str().unwrap().to_string()).collect::<Vec<_>>()
+        };
+        let (before, after) = (ids(&assessed), ids(&verified));
+        // Every id is the hazard's identity, whatever its rank.
+        for (h, id) in assessed["hazards"].as_array().unwrap().iter().zip(&before) {
+            let kind = if h["contact"] == "quasi_static" { "crushing" } else { "impact" };
+            let expected = format!(
+                "{}/{}/{}/{kind}",
+                h["area"].as_str().unwrap(),
+                h["region"].as_str().unwrap(),
+                h["link"].as_str().unwrap()
+            );
+            assert_eq!(id, &expected);
+        }
+        // The record lists each hazard once under the same id before and with the measures.
+        let md = verify(name, "md");
+        let listed = ids_in(&md, "## Hazards without measures");
+        let mut unique = before.clone();
+        unique.sort();
+        unique.dedup();
+        let mut sorted = listed.clone();
+        sorted.sort();
+        assert_eq!(sorted, unique, "{name}");
+        assert_eq!(ids_in(&assess(name, "md"), "## Hazards without measures"), listed, "{name}");
+        let reduction = ids_in(&md, "## Risk reduction");
+        for id in before.iter().chain(&after) {
+            assert!(reduction.contains(id), "{name}: {id} is not in the risk-reduction table");
+        }
+    }
+    // The light curtain removes the passer-by's hazards of direct-collaboration: they
+    // stay in the record, eliminated by that measure.
+    let md = verify("direct-collaboration", "md");
+    assert!(md.contains("| `aisle/hand/gripper/crushing` | 4 | eliminated | eliminated by measure 1 |"), "{md}");
+    // The zone over the work table acts on the operator's clamped hand.
+    assert!(md.contains("| `operator_side/hand/gripper/crushing` | 4 | 1 | measure 2 |"), "{md}");
+}
+
+#[test]
+fn record_header_traces_the_tool_the_command_and_every_input_file() {
+    let md = verify("direct-collaboration", "md");
+    assert!(md.contains(&format!("| riskrl | {} |", env!("CARGO_PKG_VERSION"))));
+    assert!(md.contains("| cell schema | version 1 |"));
+    let date = md.lines().find_map(|l| l.strip_prefix("| date (UTC) | ")).expect("a date line");
+    assert!(date.len() == "2026-01-31 12:00:00 UTC |".len() && date.ends_with(" UTC |"), "{date}");
+    assert!(md.contains(
+        "| command | `riskrl verify examples/direct-collaboration/cell.yaml --measures examples/direct-collaboration/measures.yaml --format md` |"
+    ));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (role, path) in [
+        ("cell", "examples/direct-collaboration/cell.yaml"),
+        ("URDF", "examples/robots/arm6/arm6.urdf"),
+        ("trajectory CSV", "examples/direct-collaboration/trajectory.csv"),
+        ("measures", "examples/direct-collaboration/measures.yaml"),
+    ] {
+        let digest: String =
+            Sha256::digest(std::fs::read(root.join(path)).unwrap()).iter().map(|b| format!("{b:02x}")).collect();
+        assert!(md.contains(&format!("| {role} | `{path}` | `{digest}` |")), "{role} {path}");
+    }
+}
+
+#[test]
+fn record_states_the_assumptions_the_inputs_carry() {
+    let md = verify("direct-collaboration", "md");
+    // Stopping data and reaction time, as the cell file says where they come from.
+    assert!(md.contains("UR5/CB3 Stop Category 0 chart values, used as a stand-in"), "stopping source");
+    assert!(md.contains("Reaction time t_r = 0.050 s"));
+    assert!(md.contains("Assumption (riskrl default), not from the UR chart."), "reaction time source");
+    // The curtain's device data are riskrl's placeholders, and S required against actual.
+    assert!(md.contains("response time 0.030 s — riskrl's placeholder default"));
+    assert!(md.contains("detection capability d = 30 mm — riskrl's placeholder default"));
+    assert!(md.contains("switching time 0.000 s — riskrl's placeholder default"));
+    assert!(md.contains("ISO 13855:2010"));
+    assert!(md.contains("S required 0.736 m, actual 0.740 m"), "S required against actual");
+    assert!(md.contains("### Not modelled"));
+    assert!(md.contains("Clamping between robot links"));
+    // Frames against the rule: 7.2 s × 1.3 m/s / 0.15 m asks for 64 on workspace-sharing.
+    let ws = verify("workspace-sharing", "md");
+    assert!(ws.contains("asks for at least 64: **not met**: set `trajectory.frames` to 64 or more"), "frames rule");
+    assert!(ws.contains("; the rule asks for 0.05 m or finer so that PO and the clearance test resolve: met."));
+    // A curtain's data are not assumptions of a record without curtains.
+    assert!(!ws.contains("### Light curtains"));
+}
+
+#[test]
+fn record_has_scope_verification_and_sign_off() {
+    let md = verify("workspace-sharing", "md");
+    assert!(md.contains("automatic operation of the programmed cycle"));
+    assert!(md.contains("Life-cycle phases not covered"));
+    assert!(md.contains("### Margins to the limits"));
+    assert!(md.contains("### Force and pressure measurements to make"));
+    assert!(md.contains("### Safety functions the result relies on"));
+    assert!(md.contains("| safety-rated TCP position monitoring and reduced speed | 1 |"));
+    assert!(md.contains("| assessed by | | | |"));
+}
+
+/// The permissible speeds of a cell's robot by region and contact type, from `limits`.
+fn limits_of(name: &str) -> Value {
+    json(&stdout(&riskrl(&["limits", &cell(name), "--json"])))
+}
+
+#[test]
+fn every_hazard_row_is_one_frames_facts() {
+    for name in EXAMPLES {
+        let limits = limits_of(name);
+        for report in [json(&assess(name, "json")), json(&verify(name, "json"))] {
+            for h in report["hazards"].as_array().unwrap() {
+                let region = limits["regions"].as_array().unwrap().iter().find(|r| r["id"] == h["region"]).unwrap();
+                let clamping = h["contact"] == "quasi_static";
+                // The reason is of the row's contact type, and the limit is that type's.
+                assert_eq!(h["contact_reason"].as_str().unwrap().starts_with("clamping"), clamping, "{h}");
+                if !h["permissible_mps"].is_null() {
+                    let limit = if clamping { &region["quasi_static_mps"] } else { &region["transient_mps"] };
+                    assert!((h["permissible_mps"].as_f64().unwrap() - limit.as_f64().unwrap()).abs() < 1e-9, "{h}");
+                }
+                let t = h["worst_time"].as_f64().unwrap();
+                assert!(h["frames"][0].as_u64().is_some() && t >= 0.0);
+            }
+        }
+    }
+    // The row the review found: the gripper on the operator's lower arm, clamping, now
+    // shows the clamping limit 0.243, not the transient 1.231.
+    let v = json(&verify("direct-collaboration", "json"));
+    let row = v["hazards"].as_array().unwrap().iter().find(|h| h["id"] == "operator_side/lower_arm/gripper/crushing");
+    assert!((row.expect("the clamping row")["permissible_mps"].as_f64().unwrap() - 0.243).abs() < 5e-4);
+}
+
+#[test]
+fn a_thin_margin_shows_its_digits() {
+    let table = verify("direct-collaboration", "table");
+    assert!(table.contains("0.1548 / 0.1552"), "{table}");
+    let md = verify("direct-collaboration", "md");
+    assert!(md.contains("| `operator_side/hand/gripper/crushing` | clamping | 0.1548 / 0.1552 | 0.24 % |"));
+    assert!(md.contains("1 (ρ 0.9976)"), "ρ next to a class bound keeps its digits");
+}
+
+#[test]
+fn zone_rows_say_what_to_configure() {
+    for name in EXAMPLES {
+        for text in [verify(name, "table"), verify(name, "md")] {
+            assert!(!text.contains("TCP at most"), "{name}: the TCP speed reads as a cap");
+            assert!(text.contains("of the programmed speed while the TCP is in the zone"), "{name}");
+            assert!(text.contains("information, not a cap to configure"), "{name}");
+        }
+    }
+}
+
+#[test]
+fn head_regions_permit_no_contact_and_limits_prints_no_speed_for_them() {
+    let out = stdout(&riskrl(&["limits", &cell("workspace-sharing")]));
+    for label in ["Skull and forehead", "Face"] {
+        let row = out.lines().find(|l| l.contains(&format!(" {label} "))).unwrap_or_else(|| panic!("{out}"));
+        assert_eq!(row.matches("no contact permitted").count(), 2, "{row}");
+        assert!(!row.contains("0."), "{row}: a speed for a region where no contact is permitted");
+    }
+    let v = limits_of("workspace-sharing");
+    let skull = v["regions"].as_array().unwrap().iter().find(|r| r["id"] == "skull").unwrap();
+    assert_eq!(skull["contact_permitted"], false);
+    let hand = v["regions"].as_array().unwrap().iter().find(|r| r["id"] == "hand").unwrap();
+    assert_eq!(hand["contact_permitted"], true);
+    for text in [assess("workspace-sharing", "table"), assess("workspace-sharing", "md")] {
+        assert!(!text.contains("/ none"), "'none' reads as 'no limit'");
+    }
+}
+
+#[test]
+fn checks_with_nothing_to_check_are_not_applicable() {
+    let v = json(&verify("workspace-sharing", "json"));
+    let check = |id: &str| v["checks"].as_array().unwrap().iter().find(|c| c["id"] == id).unwrap().clone();
+    let fences = check("barriers_clear_of_robot");
+    assert_eq!((fences["passed"].as_bool(), fences["applicable"].as_bool()), (Some(true), Some(false)));
+    assert_eq!(fences["detail"], "no fences among the measures");
+    assert_eq!(check("detection_barriers_effective")["applicable"], false);
+    assert_eq!(check("speed_ratios_at_least_min")["applicable"], true);
+    let table = verify("workspace-sharing", "table");
+    let row = table.lines().find(|l| l.contains("barriers_clear_of_robot")).unwrap();
+    assert!(row.contains("not applicable") && !row.contains(" pass "), "{row}");
+    let md = verify("workspace-sharing", "md");
+    assert!(md.contains("| barriers_clear_of_robot | not applicable | no fences among the measures |"));
+}
+
+#[test]
+fn the_table_cut_says_how_to_get_the_rest_and_explains_every_row() {
+    let table = assess("workspace-sharing", "table");
+    let cut = table.lines().find(|l| l.starts_with("... and ")).expect("the table is cut at 25 hazards");
+    assert!(cut.contains("--format json") && cut.contains("--format md"), "{cut}");
+    let reasons = table.lines().filter(|l| l.trim_start().split_once(". t = ").is_some()).count();
+    assert_eq!(reasons, 25, "one reason per row shown");
+}
+
+#[test]
+fn the_floor_figure_has_one_wording() {
+    for text in [verify("workspace-sharing", "table"), verify("workspace-sharing", "md")] {
+        assert!(text.contains("% of the floor not covered by components"));
+        assert!(!text.contains("free floor"));
+    }
+}
+
+#[test]
+fn models_readme_describes_the_engineers_workspace_sharing_file() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/README.md")).unwrap();
+    let file = std::fs::read_to_string(common::examples().join("workspace-sharing/measures.yaml")).unwrap();
+    let zones = file.lines().filter(|l| l.trim_start().starts_with("- tcp_zone")).count();
+    let fences = file.lines().filter(|l| l.trim_start().starts_with("- physical_barrier")).count();
+    assert_eq!((zones, fences), (2, 0));
+    let row = readme.lines().find(|l| l.starts_with("| measures |")).expect("the measures row");
+    let engineer = row.split('|').nth(3).unwrap().trim();
+    assert_eq!(engineer, "two zones");
+}
