@@ -428,7 +428,8 @@ fn assess_command(cell: &Path, measures_file: Option<&Path>, format: Format, svg
             before: &before,
             measures: after.as_ref().map(|(applied, list)| (list.as_slice(), applied)),
             report: &report,
-            provenance: &Provenance::of_this_run(&cell, measures_file)?,
+            provenance: &Provenance::of_this_run(&cell, &scene.robot, measures_file)?,
+            proposer: None,
         }),
     };
     if let Some(path) = svg {
@@ -468,18 +469,16 @@ fn propose_command(
     let text = match format {
         Format::Table => format!("{}{lines}\n", render_table(&p.report)),
         Format::Json => to_json(&p.json())? + "\n",
-        Format::Md => {
-            let record = riskrl::record::render(&RecordInput {
-                cell: &a.cell,
-                scene: &a.scene,
-                model: &a.model,
-                before: &a.before,
-                measures: Some((&p.measures, &p.applied)),
-                report: &p.report,
-                provenance: &Provenance::of_this_run(&a.cell, None)?,
-            });
-            format!("{record}\n## Proposer\n\n{lines}\n")
-        }
+        Format::Md => riskrl::record::render(&RecordInput {
+            cell: &a.cell,
+            scene: &a.scene,
+            model: &a.model,
+            before: &a.before,
+            measures: Some((&p.measures, &p.applied)),
+            report: &p.report,
+            provenance: &Provenance::of_this_run(&a.cell, &a.scene.robot, None)?,
+            proposer: Some(&lines),
+        }),
     };
     if let riskrl::propose::ProposerInfo::Policy { warning: Some(w), .. } = &p.proposer {
         eprintln!("riskrl: warning: {w}");

@@ -141,6 +141,13 @@ pub struct MeshCache {
 }
 
 impl MeshCache {
+    /// The files read so far, sorted.
+    pub fn paths(&self) -> Vec<PathBuf> {
+        let mut p: Vec<PathBuf> = self.meshes.keys().cloned().collect();
+        p.sort();
+        p
+    }
+
     /// The mesh in `path`, read on first use. `budget_bytes` caps the total size of
     /// mesh files one cell may make us read.
     pub fn get(&mut self, path: &Path, budget_bytes: u64) -> Result<Arc<TriMesh>, String> {

@@ -22,6 +22,7 @@ use crate::report::{
     speed_against_limit,
 };
 use crate::risk::{AVOIDABLE_SPEED_MPS, Assessment, Conditions, RiskModel, cycle_time_s};
+use crate::robot::Robot;
 use crate::scene::Scene;
 use crate::text::{count, fixed, shown_path, signed};
 
@@ -47,18 +48,22 @@ pub struct Provenance {
 }
 
 impl Provenance {
-    /// The provenance of this process's run on `cell` (and the measures file, if any).
-    pub fn of_this_run(cell: &Cell, measures_file: Option<&Path>) -> Result<Provenance, InputError> {
+    /// The provenance of this process's run on `cell` with its robot (and the measures
+    /// file, if any).
+    pub fn of_this_run(cell: &Cell, robot: &Robot, measures_file: Option<&Path>) -> Result<Provenance, InputError> {
         let mut files = vec![("cell", cell.path.clone()), ("URDF", cell.file.robot.urdf.clone())];
+        files.extend(robot.mesh_files.iter().map(|m| ("mesh", m.clone())));
         if let Some(csv) = &cell.file.trajectory.csv {
             files.push(("trajectory CSV", csv.clone()));
         }
         if let Some(m) = measures_file {
             files.push(("measures", m.to_path_buf()));
         }
+        // No input was larger than riskrl reads, meshes up to the cell's budget.
+        let cap = MAX_DIGESTED_BYTES.max(cell.file.budget.max_mesh_bytes);
         let files = files
             .into_iter()
-            .map(|(role, path)| Ok(InputFile { role, sha256: sha256_of(&path, role)?, path }))
+            .map(|(role, path)| Ok(InputFile { role, sha256: sha256_of(&path, role, cap)?, path }))
             .collect::<Result<Vec<_>, InputError>>()?;
         Ok(Provenance {
             command_line: command_line(std::env::args()),
@@ -68,12 +73,12 @@ impl Provenance {
     }
 }
 
-/// Input files larger than this are not digested: riskrl refuses far smaller ones when
-/// it reads them (16 MB for a URDF or CSV), so no input of a run can be larger.
+/// Cell, URDF, CSV and measures files larger than this are not digested: riskrl refuses
+/// far smaller ones when it reads them (16 MB for a URDF or CSV).
 const MAX_DIGESTED_BYTES: u64 = 64 * 1024 * 1024;
 
-fn sha256_of(path: &Path, role: &str) -> Result<String, InputError> {
-    let bytes = crate::files::read_capped(path, role, MAX_DIGESTED_BYTES).map_err(|m| InputError::new(path, "", m))?;
+fn sha256_of(path: &Path, role: &str, cap: u64) -> Result<String, InputError> {
+    let bytes = crate::files::read_capped(path, role, cap).map_err(|m| InputError::new(path, "", m))?;
     Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
 }
 
@@ -114,6 +119,9 @@ pub struct RecordInput<'a> {
     pub measures: Option<(&'a [Measure], &'a Applied)>,
     pub report: &'a Report,
     pub provenance: &'a Provenance,
+    /// For `propose`: what proposed the measures (lines of text); they were not read
+    /// from a file.
+    pub proposer: Option<&'a str>,
 }
 
 /// One hazard at its worst over its runs, and the time spans of the runs.
@@ -219,7 +227,7 @@ fn exposure_word(e: Exposure) -> &'static str {
 
 /// The Markdown record.
 pub fn render(input: &RecordInput) -> String {
-    let RecordInput { cell, scene, model, before, measures, report, provenance } = *input;
+    let RecordInput { cell, scene, model, before, measures, report, provenance, proposer } = *input;
     let baseline = Conditions::baseline(cell, scene);
     let before_report = Report::new(cell, scene, model, &baseline, before);
     let mut md = String::new();
@@ -240,7 +248,7 @@ pub fn render(input: &RecordInput) -> String {
     header(&mut md, provenance);
     scope(&mut md, cell, scene);
     if let Some((list, _)) = measures {
-        measures_section(&mut md, report, list);
+        measures_section(&mut md, report, list, proposer);
     }
     md.push_str("## Hazards without measures\n\n");
     md.push_str("Hazard identification and risk estimation of the cell as designed. Each row is one hazard (a person's body region in an area, a robot link, a contact type) at its worst frame: the contact type, speed, limit, factors and reason all come from that frame. Runs are the spans of the cycle where the contact is possible.\n\n");
@@ -312,8 +320,16 @@ fn scope(md: &mut String, cell: &Cell, scene: &Scene) {
     md.push_str("- **Life-cycle phases not covered** (ISO 12100:2010, 5.4): transport, assembly and installation, commissioning, setting, teaching and programming (manual modes), process changeover, cleaning, fault finding and maintenance, decommissioning and dismantling. Assess them separately.\n\n");
 }
 
-fn measures_section(md: &mut String, report: &Report, list: &[Measure]) {
-    md.push_str("## Measures\n\n| # | measure | where | result |\n|---|---|---|---|\n");
+fn measures_section(md: &mut String, report: &Report, list: &[Measure], proposer: Option<&str>) {
+    md.push_str("## Measures\n\n");
+    if let Some(lines) = proposer {
+        md.push_str("Proposed by `riskrl propose`, not read from a file: write them with `--out FILE` and file the record of `riskrl verify` on that file.\n\n");
+        for l in lines.lines() {
+            let _ = writeln!(md, "- {l}");
+        }
+        md.push('\n');
+    }
+    md.push_str("| # | measure | where | result |\n|---|---|---|---|\n");
     for (i, m) in measure_rows(report).into_iter().enumerate() {
         let _ = writeln!(md, "| {} | {} | {} | {} |", i + 1, m.kind, cell_text(&m.place), cell_text(&m.result));
     }

@@ -109,6 +109,9 @@ pub struct Robot {
     /// Things the user should know that did not stop loading (a mesh that fell back
     /// to the other geometry kind, ...).
     pub warnings: Vec<String>,
+    /// The mesh files read for the robot's surface, sorted: inputs of the assessment
+    /// as much as the URDF (the Markdown record digests them).
+    pub mesh_files: Vec<PathBuf>,
 }
 
 impl Robot {
@@ -656,7 +659,8 @@ fn build_robot(
             ));
         }
     }
-    Ok(Robot { name: urdf.name.clone(), links, joints, root, order, geometry, warnings })
+    let mesh_files = cache.paths();
+    Ok(Robot { name: urdf.name.clone(), links, joints, root, order, geometry, warnings, mesh_files })
 }
 
 /// A length for a message: millimetre precision, or powers of ten for absurd ones.

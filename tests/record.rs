@@ -333,3 +333,19 @@ fn models_readme_describes_the_engineers_workspace_sharing_file() {
     let engineer = row.split('|').nth(3).unwrap().trim();
     assert_eq!(engineer, "two zones");
 }
+
+#[test]
+fn record_digests_the_meshes_the_robot_is_made_of() {
+    let dir = common::scratch_dir("record-meshes");
+    let path = dir.join("cell.yaml");
+    std::fs::write(&path, common::ur5e_cell_yaml()).unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_riskrl")).args(["assess", "--format", "md"]).arg(&path).output().unwrap();
+    let md = stdout(&out);
+    let meshes: Vec<&str> = md.lines().filter(|l| l.starts_with("| mesh | `")).collect();
+    assert!(!meshes.is_empty(), "no mesh in the record's input files");
+    for row in meshes {
+        let digest = row.rsplit('`').nth(1).unwrap();
+        assert!(digest.len() == 64 && digest.chars().all(|c| c.is_ascii_hexdigit()), "{row}");
+    }
+}
