@@ -773,7 +773,7 @@ fn safety_functions(md: &mut String, input: &RecordInput) {
     let r = &input.cell.file.robot;
     let _ = writeln!(
         md,
-        "| speed limiting | all | no point of the robot moves faster than assessed (the program's speeds{}) | | |",
+        "| speed limiting | robot | no point of the robot moves faster than assessed (the program's speeds{}) | | |",
         if input.measures.is_some_and(|(l, _)| l.iter().any(|m| matches!(m, Measure::TcpZone(_)))) {
             ", times the zones' shares"
         } else {
@@ -782,7 +782,7 @@ fn safety_functions(md: &mut String, input: &RecordInput) {
     );
     let _ = writeln!(
         md,
-        "| protective stop (category 1) | all | the stopping data above: reaction {} s and the charted braking | | |",
+        "| protective stop (category 1) | robot | the stopping data above: reaction {} s and the charted braking | | |",
         fixed(r.stopping.reaction_time_s, 3)
     );
     let Some((list, applied)) = input.measures else {
