@@ -31,6 +31,7 @@ pub mod mesh;
 pub mod onnx;
 pub mod propose;
 pub mod reasons;
+pub mod record;
 pub mod refine;
 pub mod report;
 pub mod risk;

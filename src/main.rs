@@ -13,7 +13,8 @@ use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, Input
 use riskrl::inspect::{inspect, render_tables};
 use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
 use riskrl::measures::{apply_measures, load_measures};
-use riskrl::report::{Report, render_markdown, render_table};
+use riskrl::record::{Provenance, RecordInput};
+use riskrl::report::{Report, render_table};
 use riskrl::risk::{Conditions, RiskModel, assess};
 use riskrl::scene::Scene;
 use riskrl::text::{shown_path, to_json_pretty};
@@ -462,7 +463,7 @@ struct VerifyJson<'a> {
 /// `assess` and `verify`: the cell's risks, with the measures if given.
 fn assess_command(
     cell_path: &Path,
-    measures: Option<&Path>,
+    measures_file: Option<&Path>,
     extras: &VerifyExtras,
     format: Format,
     svg: Option<&Path>,
@@ -483,7 +484,7 @@ fn assess_command(
     // The refined cells are built before the assessment: a refinement over the cell's
     // budget is refused before the work.
     let refiner = if extras.refine { Some(riskrl::refine::Refiner::new(&cell, &scene.robot)?) } else { None };
-    let measures = match measures {
+    let measures = match measures_file {
         Some(m) => Some(load_measures(m, &cell)?),
         None => None,
     };
@@ -516,14 +517,18 @@ fn assess_command(
         Format::Json => {
             to_json(&VerifyJson { report: &report, reasons: &reasons, refined: refined.as_ref() })? + "\n"
         }
-        Format::Md => {
-            let mut md = render_markdown(&report, &cell, &model);
-            md.push_str(&riskrl::reasons::markdown(&reasons, &listed));
-            if let Some(r) = &refined {
-                md.push_str(&format!("\n## Refined check\n\n{}\n", r.lines().join("\n")));
-            }
-            md
-        }
+        Format::Md => riskrl::record::render(&RecordInput {
+            cell: &cell,
+            scene: &scene,
+            model: &model,
+            before: &before,
+            measures: after.as_ref().map(|(applied, list)| (list.as_slice(), applied)),
+            report: &report,
+            provenance: &Provenance::of_this_run(&cell, &scene.robot, measures_file)?,
+            proposer: None,
+            reasons: &reasons,
+            refined: refined.as_ref(),
+        }),
     };
     if let Some(path) = svg {
         let picture = match &after {
@@ -567,12 +572,21 @@ fn propose_command(
     let text = match format {
         Format::Table => format!("{}{why}{}{lines}\n", render_table(&p.report), p.cost_table()),
         Format::Json => to_json(&p.json())? + "\n",
-        Format::Md => format!(
-            "{}{}\n## Cost against the baselines\n\n{}\n## Proposer\n\n{lines}\n",
-            render_markdown(&p.report, &a.cell, &a.model),
-            riskrl::reasons::markdown(&p.reasons, &p.measures),
-            p.cost_markdown()
-        ),
+        Format::Md => {
+            let proposer = format!("{lines}\n\nCost against the baselines:\n\n{}", p.cost_markdown());
+            riskrl::record::render(&RecordInput {
+                cell: &a.cell,
+                scene: &a.scene,
+                model: &a.model,
+                before: &a.before,
+                measures: Some((&p.measures, &p.applied)),
+                report: &p.report,
+                provenance: &Provenance::of_this_run(&a.cell, &a.scene.robot, None)?,
+                proposer: Some(&proposer),
+                reasons: &p.reasons,
+                refined: p.refined.as_ref(),
+            })
+        }
     };
     if let riskrl::propose::ProposerInfo::Policy { warning: Some(w), .. } = &p.proposer {
         eprintln!("riskrl: warning: {w}");

@@ -8,6 +8,8 @@
 //! saves: the cycle time and floor the set costs with it, less what it costs without.
 //! Shares need not add up to the whole (two zones over the same frames each slow it).
 
+use std::collections::BTreeMap;
+
 use serde::Serialize;
 
 use crate::cell::Cell;
@@ -20,6 +22,8 @@ use crate::scene::Scene;
 /// A hazard named as the reports name it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct HazardName {
+    /// The hazard's stable id (as in the reports' `id`).
+    pub id: String,
     pub area: String,
     pub human: String,
     pub region: String,
@@ -43,6 +47,10 @@ pub struct MeasureReason {
     pub floor_share: f64,
     /// The cell is accepted without this measure: it adds cost and no safety.
     pub unneeded: bool,
+    /// The highest level of every hazard id without this measure (for the record's
+    /// risk-reduction table).
+    #[serde(skip)]
+    pub levels_without: BTreeMap<String, u8>,
 }
 
 impl MeasureReason {
@@ -54,7 +62,7 @@ impl MeasureReason {
                 .addresses
                 .iter()
                 .take(REASON_NAMES)
-                .map(|h| format!("{} of {} in {} by {} (level {} without it)", h.region, h.human, h.area, h.link, h.risk_without))
+                .map(|h| format!("`{}` ({}, level {} without it)", h.id, h.human, h.risk_without))
                 .collect();
             let more = self.addresses.len().saturating_sub(REASON_NAMES);
             parts.push(format!(
@@ -99,16 +107,9 @@ pub fn reasons(
                 .hazards
                 .iter()
                 .filter(|h| h.risk > acceptable)
-                .filter(|h| {
-                    !with_all.hazards.iter().any(|a| {
-                        a.area == h.area
-                            && a.human == h.human
-                            && a.region == h.region
-                            && a.link == h.link
-                            && a.risk > acceptable
-                    })
-                })
+                .filter(|h| !with_all.hazards.iter().any(|a| a.id == h.id && a.risk > acceptable))
                 .map(|h| HazardName {
+                    id: h.id.clone(),
                     area: h.area.clone(),
                     human: h.human.clone(),
                     region: h.region.to_string(),
@@ -123,6 +124,11 @@ pub fn reasons(
                 .filter(|c| with_all.checks.iter().any(|a| a.id == c.id && a.passed))
                 .map(|c| c.id)
                 .collect();
+            let mut levels_without: BTreeMap<String, u8> = BTreeMap::new();
+            for h in &report.hazards {
+                let level = levels_without.entry(h.id.clone()).or_insert(0);
+                *level = (*level).max(h.risk);
+            }
             let cost = report.cost.unwrap_or(all_cost);
             MeasureReason {
                 measure: i,
@@ -131,6 +137,7 @@ pub fn reasons(
                 cycle_time_share: all_cost.cycle_time_increase - cost.cycle_time_increase,
                 floor_share: all_cost.floor_lost - cost.floor_lost,
                 unneeded: report.summary.accepted,
+                levels_without,
             }
         })
         .collect()
