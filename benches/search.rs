@@ -83,11 +83,7 @@ fn main() {
                 }
             }
             let search = if who == "cem" {
-                format!(
-                    " median assessments_per_s={:.0} median first_accepted_s={:.3}",
-                    median(rates),
-                    median(firsts)
-                )
+                format!(" median assessments_per_s={:.0} median first_accepted_s={:.3}", median(rates), median(firsts))
             } else {
                 String::new()
             };

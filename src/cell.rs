@@ -648,7 +648,7 @@ fn d_alpha_po() -> f64 {
     5.0
 }
 fn d_reward_cost() -> f64 {
-    0.5
+    0.1
 }
 fn d_success_bonus() -> f64 {
     1.0

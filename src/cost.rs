@@ -5,7 +5,7 @@
 //!
 //! The total is a weighted sum of the four parts, each in the unit the report prints
 //! it in (docs/risk-model.md, "What a proposal costs"). The default weights make 1 %
-//! of the free floor worth 1 % of cycle time, a measure worth 1 % of cycle time, and
+//! of the floor not covered by components worth 1 % of cycle time, a measure worth 1 % of cycle time, and
 //! the zones' volume × time only a tie-breaker between zones of equal effect.
 
 use serde::{Deserialize, Serialize};
@@ -20,7 +20,7 @@ pub struct CostWeights {
     /// Per unit of relative cycle-time increase (1 = +100 %).
     #[serde(default = "d_one")]
     pub cycle_time: f64,
-    /// Per unit of the free floor's share lost to access (1 = all of it).
+    /// Per unit of the share of the floor not covered by components lost (1 = all of it).
     #[serde(default = "d_one")]
     pub floor: f64,
     /// Per measure.
@@ -84,7 +84,8 @@ impl CostWeights {
         for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let (key, value) =
                 pair.split_once('=').ok_or_else(|| format!("`{pair}` is not KEY=VALUE (e.g. cycle_time=1,floor=2)"))?;
-            let value: f64 = value.trim().parse().map_err(|_| format!("`{}` in `{pair}` is not a number", value.trim()))?;
+            let value: f64 =
+                value.trim().parse().map_err(|_| format!("`{}` in `{pair}` is not a number", value.trim()))?;
             let slot = match key.trim() {
                 "cycle_time" => &mut self.cycle_time,
                 "floor" => &mut self.floor,
@@ -110,7 +111,8 @@ impl CostWeights {
 pub struct Cost {
     /// Relative increase of the cycle time (0.25 = +25 %).
     pub cycle_time_increase: f64,
-    /// Share of the free floor no longer accessible, mean over frames (0.05 = 5 %).
+    /// Share of the floor not covered by components that is no longer accessible, mean
+    /// over frames (0.05 = 5 %).
     pub floor_lost: f64,
     pub measures: usize,
     /// Σ over TCP zones of volume × active time, m³·s.
@@ -168,7 +170,7 @@ impl Cost {
     /// One line: the total and its parts, as the reports print it.
     pub fn describe(&self) -> String {
         format!(
-            "cost {}: cycle time {} %, floor lost {} % of the free floor, {}, zones {} m³·s",
+            "cost {}: cycle time {} %, floor lost {} % of the floor not covered by components, {}, zones {} m³·s",
             crate::text::fixed(self.total, 3),
             crate::text::signed(self.cycle_time_increase * 100.0, 1),
             crate::text::fixed(self.floor_lost * 100.0, 1),

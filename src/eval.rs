@@ -29,7 +29,8 @@ pub struct CellResult {
     pub unacceptable: usize,
     /// Episode return of the proposal at the policy resolution.
     pub reward: f64,
-    /// Share of the free floor the measures close (0.1 = a tenth), as the cost counts it.
+    /// Share of the floor not covered by components that the measures close (0.1 = a
+    /// tenth), as the cost counts it.
     pub floor_lost: f64,
     pub cycle_time_increase: f64,
     /// The proposal's cost (`crate::cost`, the cell's weights).
@@ -240,7 +241,11 @@ pub fn evaluate(dir: &Path, options: &ProposeOptions) -> Result<EvalReport, Erro
         median_tcp_volume_time: of_accepted(|c| c.tcp_volume_time),
         whole_grid_accepted: cells.iter().filter(|c| c.whole_grid_zone.accepted).count(),
         whole_grid_median_cycle_time_increase: median(
-            cells.iter().filter(|c| c.whole_grid_zone.accepted).map(|c| c.whole_grid_zone.cycle_time_increase).collect(),
+            cells
+                .iter()
+                .filter(|c| c.whole_grid_zone.accepted)
+                .map(|c| c.whole_grid_zone.cycle_time_increase)
+                .collect(),
         ),
         median_ratio_to_whole_grid: median(cells.iter().filter_map(|c| c.ratio_to_whole_grid).collect()),
         cheaper_than_whole_grid: accepted

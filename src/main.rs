@@ -477,8 +477,7 @@ fn assess_command(
     }
     let mut cell = Cell::load(cell_path)?;
     if let Some(text) = &extras.cost {
-        cell.file.cost =
-            cell.file.cost.with_overrides(text).map_err(|why| InputError::new(cell_path, "cost", why))?;
+        cell.file.cost = cell.file.cost.with_overrides(text).map_err(|why| InputError::new(cell_path, "cost", why))?;
     }
     let scene = Scene::build(&cell)?;
     // The refined cells are built before the assessment: a refinement over the cell's
@@ -514,9 +513,7 @@ fn assess_command(
     }
     let text = match format {
         Format::Table => render_table(&report) + &lines.iter().map(|l| format!("{l}\n")).collect::<String>(),
-        Format::Json => {
-            to_json(&VerifyJson { report: &report, reasons: &reasons, refined: refined.as_ref() })? + "\n"
-        }
+        Format::Json => to_json(&VerifyJson { report: &report, reasons: &reasons, refined: refined.as_ref() })? + "\n",
         Format::Md => riskrl::record::render(&RecordInput {
             cell: &cell,
             scene: &scene,
@@ -592,8 +589,13 @@ fn propose_command(
         eprintln!("riskrl: warning: {w}");
     }
     if let Some(path) = svg {
-        let picture =
-            riskrl::svg::before_after(&a.cell, &a.scene, &a.model, &a.before, &p.applied.assessment, &p.measures);
+        // The proposal, then each further alternative with its own assessment.
+        let others: Vec<_> = p.alternatives.iter().skip(1).map(|alt| (alt, a.verify(&alt.measures).0)).collect();
+        let mut sets = vec![("with the proposed measures".to_string(), &p.applied.assessment, &p.measures[..])];
+        for (alt, applied) in &others {
+            sets.push((format!("alternative: {}", alt.favours), &applied.assessment, &alt.measures[..]));
+        }
+        let picture = riskrl::svg::before_and_after_each(&a.cell, &a.scene, &a.model, &a.before, &sets);
         write_output(path, "--svg", &picture)?;
     }
     if let Some(path) = out {

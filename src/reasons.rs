@@ -43,7 +43,7 @@ pub struct MeasureReason {
     pub checks: Vec<&'static str>,
     /// Cycle-time increase this measure adds (0.1 = 10 % of the programmed cycle).
     pub cycle_time_share: f64,
-    /// Share of the free floor this measure closes.
+    /// Share of the floor not covered by components that this measure closes.
     pub floor_share: f64,
     /// The cell is accepted without this measure: it adds cost and no safety.
     pub unneeded: bool,
@@ -160,7 +160,7 @@ pub fn lines(reasons: &[MeasureReason], measures: &[Measure]) -> Vec<String> {
     let mut out = vec!["Why each measure (found by leaving it out and assessing again):".to_string()];
     for (r, m) in reasons.iter().zip(measures) {
         out.push(format!(
-            "  {}. {}: {}; adds {} % cycle time, closes {} % of the free floor.",
+            "  {}. {}: {}; adds {} % cycle time, closes {} % of the floor not covered by components.",
             r.measure + 1,
             kind(m),
             r.describe_or_nothing(),
@@ -198,10 +198,6 @@ impl MeasureReason {
     /// `describe`, or what it means that it says nothing.
     fn describe_or_nothing(&self) -> String {
         let d = self.describe();
-        if d.is_empty() {
-            "no hazard or check depends on it alone (another measure covers the same)".into()
-        } else {
-            d
-        }
+        if d.is_empty() { "no hazard or check depends on it alone (another measure covers the same)".into() } else { d }
     }
 }

@@ -20,8 +20,7 @@ use crate::measures::{Applied, Measure};
 use crate::reasons::MeasureReason;
 use crate::refine::RefinedCheck;
 use crate::report::{
-    HazardEntry, Report, Summary, floor_share, margin_text, measure_rows, permissible_text,
-    speed_against_limit,
+    HazardEntry, Report, Summary, floor_share, margin_text, measure_rows, permissible_text, speed_against_limit,
 };
 use crate::risk::{AVOIDABLE_SPEED_MPS, Assessment, Conditions, RiskModel, cycle_time_s};
 use crate::robot::Robot;
@@ -163,7 +162,11 @@ struct Effect {
 
 /// For every hazard id, the effect of each measure, from the levels each reason
 /// records without its measure (one re-assessment per measure, made by `reasons`).
-fn effects(reasons: &[MeasureReason], after: &BTreeMap<String, u8>, ids: &BTreeSet<String>) -> BTreeMap<String, Effect> {
+fn effects(
+    reasons: &[MeasureReason],
+    after: &BTreeMap<String, u8>,
+    ids: &BTreeSet<String>,
+) -> BTreeMap<String, Effect> {
     let mut out: BTreeMap<String, Effect> = ids.iter().map(|id| (id.clone(), Effect::default())).collect();
     for r in reasons {
         for (id, e) in out.iter_mut() {

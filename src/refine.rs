@@ -229,7 +229,8 @@ impl Refiner {
         for r in Refinement::EACH {
             check_budget(&refined_file(cell, r), r)?;
         }
-        let cells = Refinement::EACH.par_iter().map(|&r| refined_cell(cell, robot, r)).collect::<Result<Vec<_>, _>>()?;
+        let cells =
+            Refinement::EACH.par_iter().map(|&r| refined_cell(cell, robot, r)).collect::<Result<Vec<_>, _>>()?;
         Ok(Refiner { cells })
     }
 

@@ -108,14 +108,8 @@ impl Report {
         before: &Assessment,
     ) -> Report {
         let baseline = Conditions::baseline(cell, scene);
-        let cost = Cost::of(
-            &cell.file.cost,
-            scene,
-            before,
-            &applied.assessment,
-            measures.len(),
-            applied.tcp_volume_time(),
-        );
+        let cost =
+            Cost::of(&cell.file.cost, scene, before, &applied.assessment, measures.len(), applied.tcp_volume_time());
         let before = Report::new(cell, scene, model, &baseline, before).summary;
         let checks = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio);
         let mut r = Report::with_volume(

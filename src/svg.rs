@@ -89,17 +89,40 @@ pub fn before_after(
     after: &Assessment,
     measures: &[Measure],
 ) -> String {
+    before_and_after_each(cell, scene, model, before, &[("with the proposed measures".into(), after, measures)])
+}
+
+/// The cell without measures, then one panel per set of measures (`propose
+/// --alternatives`), side by side at the same scale: (heading, assessment, measures).
+pub fn before_and_after_each(
+    cell: &Cell,
+    scene: &Scene,
+    model: &RiskModel,
+    before: &Assessment,
+    sets: &[(String, &Assessment, &[Measure])],
+) -> String {
     let without = View { cell, scene, model, assessment: before, measures: &[], heading: "without measures" };
-    let with = View { cell, scene, model, assessment: after, measures, heading: "with the proposed measures" };
-    let (left, left_w, left_h) = panel_body(&without);
-    let (right, right_w, right_h) = panel_body(&with);
+    let (left, mut width, mut height) = panel_body(&without);
     // Element ids stay unique in the one document.
-    let left = left.replace(" id=\"", " id=\"before-");
-    let body = format!(
-        "<g id=\"before\">\n{left}</g>\n<g id=\"after\" transform=\"translate({} 0)\">\n{right}</g>\n",
-        num(left_w)
-    );
-    document(left_w + right_w, left_h.max(right_h), &with, &body)
+    let mut body = format!("<g id=\"before\">\n{}</g>\n", left.replace(" id=\"", " id=\"before-"));
+    let mut last = without;
+    for (k, (heading, assessment, measures)) in sets.iter().enumerate() {
+        let view = View { cell, scene, model, assessment, measures, heading };
+        let (panel, w, h) = panel_body(&view);
+        // The first set keeps the plain ids (`after`), the others are numbered.
+        let (id, panel) = if k == 0 {
+            ("after".to_string(), panel)
+        } else {
+            let id = format!("after-{}", k + 1);
+            let panel = panel.replace(" id=\"", &format!(" id=\"{id}-"));
+            (id, panel)
+        };
+        body.push_str(&format!("<g id=\"{id}\" transform=\"translate({} 0)\">\n{panel}</g>\n", num(width)));
+        width += w;
+        height = height.max(h);
+        last = view;
+    }
+    document(width, height, &last, &body)
 }
 
 /// One panel: title, top view and legend; with its width and height, px.

@@ -110,7 +110,7 @@ fn cases() -> Vec<Case> {
     let curtain = "  - detection_barrier: { points: [[-1.5, 0.7], [1.5, 0.7]], active: ";
     let header_10mb = format!("time,{}\n0.0,1\n1.0,2\n", "j".repeat(10 * 1024 * 1024));
     let bad_field = format!("{}\n0.0,{},1,1,1,1,1\n", csv_text().lines().next().unwrap(), "x".repeat(5000));
-    let reward = "reward: { alpha_po: 5.0, cost: 0.5, success_bonus: 1.0, invalid_penalty: 0.1 }";
+    let reward = "reward: { alpha_po: 5.0, cost: 0.1, success_bonus: 1.0, invalid_penalty: 0.1 }";
     vec![
         // The cost's weights and the reward's coefficients: bounded, finite, not all zero.
         cell_case(
@@ -135,11 +135,7 @@ fn cases() -> Vec<Case> {
             edit(&cell, reward, "reward: { success_bonus: -1 }"),
             &["reward.success_bonus", "lies in"],
         ),
-        cell_case(
-            "a reward key of the old schema",
-            edit(&cell, reward, "reward: { beta: 0.1 }"),
-            &["reward", "beta"],
-        ),
+        cell_case("a reward key of the old schema", edit(&cell, reward, "reward: { beta: 0.1 }"), &["reward", "beta"]),
         // Item 1: measure windows must lie within the cycle [0, 7.2] s.
         measures_case(
             "zone window starting before the cycle",

@@ -125,17 +125,17 @@ fn the_proposal_is_the_cheapest_accepted_and_the_alternatives_are_on_the_frontie
 /// The reward of a change is the documented formula: the risk terms relative to the
 /// cell's baseline, less `reward.cost` × the change of the user's cost. Here the risk
 /// figures stay and the cost rises by +100 % cycle time (1.0 with the default
-/// weights), so the reward is −0.5 × 1.0 = −0.5 with the default `reward.cost` 0.5.
+/// weights), so the reward is −0.1 × 1.0 = −0.1 with the default `reward.cost` 0.1.
 #[test]
 fn the_reward_of_a_doubled_cycle_time_is_what_the_docs_say() {
     let cell = riskrl::cell::Cell::load(&example("workspace-sharing")).unwrap();
-    assert_eq!(cell.file.reward.cost, 0.5, "the example keeps the default");
+    assert_eq!(cell.file.reward.cost, 0.1, "the example keeps the default");
     let spec = Arc::new(EnvSpec::new(&cell, EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 }).unwrap());
     let doubled = Cost::new(&CostWeights::default(), 1.0, 0.0, 0, 0.0);
     assert_eq!(doubled.total, 1.0);
     let old = Figures { cost: 0.0, ..spec.baseline.clone() };
     let new = Figures { cost: doubled.total, ..spec.baseline.clone() };
-    assert!((reward(&spec, &old, &new) - -0.5).abs() < 1e-12);
+    assert!((reward(&spec, &old, &new) - -0.1).abs() < 1e-12);
     // Halving the probability-of-contact sum with no cost: +α_PO × 0.5 = +2.5.
     let safer = Figures { po_sum: spec.baseline.po_sum / 2.0, ..spec.baseline.clone() };
     assert!((reward(&spec, &old, &safer) - 2.5).abs() < 1e-9);

@@ -141,8 +141,20 @@ fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
     let cell = s(&example("workspace-sharing"));
     let model = s(&shipped_model());
     // Polish bounded by moves, not by the clock: the same result on any machine.
-    let args =
-        ["propose", &cell, "--model", &model, "--samples", "4", "--seed", "7", "--polish-moves", "20", "--budget", "300"];
+    let args = [
+        "propose",
+        &cell,
+        "--model",
+        &model,
+        "--samples",
+        "4",
+        "--seed",
+        "7",
+        "--polish-moves",
+        "20",
+        "--budget",
+        "300",
+    ];
     let (a, b) = (run(&args, &[], PROPOSE_LIMIT), run(&args, &[], PROPOSE_LIMIT));
     let measures = |table: &str| {
         let rows = table.lines().filter(|l| l.starts_with('│') && (l.contains("barrier") || l.contains("zone")));

@@ -10,8 +10,8 @@ use std::time::Duration;
 use riskrl::cell::Cell;
 use riskrl::env::EnvConfig;
 use riskrl::measures::load_measures;
-use riskrl::propose::{ProposeOptions, Proposer, file_form, measures_file_text, propose};
 use riskrl::propose::cem::CemConfig;
+use riskrl::propose::{ProposeOptions, Proposer, file_form, measures_file_text, propose};
 
 /// Catches hangs only: a refusal takes milliseconds.
 const HANG_LIMIT: Duration = Duration::from_secs(10);

@@ -112,4 +112,4 @@ measures:
   tcp_zone: { max_zones: 2, min_speed_ratio: 0.1 }                           # speed-monitoring boxes
 
 # Reward weights of the decision process (the defaults, see the README).
-reward: { alpha_po: 5.0, cost: 0.5, success_bonus: 1.0, invalid_penalty: 0.1 }
+reward: { alpha_po: 5.0, cost: 0.1, success_bonus: 1.0, invalid_penalty: 0.1 }

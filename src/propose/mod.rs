@@ -1049,7 +1049,14 @@ impl Finisher<'_> {
         let mut chain = vec![(start.measures.clone(), start.cost.reweighted(weights))];
         let mut policy_stats = None;
         if let Some(cost) = coarse_cost {
-            let p = polish(start.measures.clone(), cost, &mut self.policy_judge, &self.bounds, began + share / 2, self.polish_moves);
+            let p = polish(
+                start.measures.clone(),
+                cost,
+                &mut self.policy_judge,
+                &self.bounds,
+                began + share / 2,
+                self.polish_moves,
+            );
             policy_stats = Some(p.stats);
             // The last of its sets that the cell's own resolution accepts.
             self.judge.weights = *weights;
@@ -1116,16 +1123,22 @@ fn last_accepted(len: usize, ok: &mut dyn FnMut(usize) -> bool) -> usize {
     lo
 }
 
-/// As [`last_accepted`], but `chain[0]` is checked too: `None` when it fails.
+/// The last of `len` sets in a chain that `ok` accepts, `None` when not even the
+/// first is. Each check is a refined check (several assessments at finer sampling),
+/// so the search steps back from the end by 1, 2, 4, … sets: a refusal mostly comes
+/// from polish's last, tightest moves, and a handful of checks finds a set that holds.
 fn last_refined(len: usize, ok: &mut dyn FnMut(usize) -> bool) -> Option<usize> {
-    let last = len - 1;
-    if ok(last) {
-        return Some(last);
+    let (mut i, mut step) = (len - 1, 1);
+    loop {
+        if ok(i) {
+            return Some(i);
+        }
+        if i == 0 {
+            return None;
+        }
+        i = i.saturating_sub(step);
+        step *= 2;
     }
-    if last == 0 || !ok(0) {
-        return None;
-    }
-    Some(last_accepted(last + 1, &mut |i| i == 0 || ok(i)))
 }
 
 /// The results no other result dominates (no part higher, one lower), one per set of
@@ -1193,4 +1206,57 @@ pub fn measures_file_text(measures: &[Measure], cell: &Cell, accepted: bool, pro
         s.push_str(&format!("  - {line}\n"));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_last_accepted_set_is_found_by_bisection_and_the_last_refined_by_stepping_back() {
+        // Sets 0..=6 accepted, 7..=19 refused.
+        let mut asked = Vec::new();
+        let found = last_accepted(20, &mut |i| {
+            asked.push(i);
+            i <= 6
+        });
+        assert_eq!(found, 6);
+        assert!(asked.len() <= 6, "{asked:?}");
+        let mut asked = Vec::new();
+        let found = last_refined(20, &mut |i| {
+            asked.push(i);
+            i <= 6
+        });
+        // 19, 18, 16, 12, 4: the first that holds.
+        assert_eq!((found, asked), (Some(4), vec![19, 18, 16, 12, 4]));
+        assert_eq!(last_refined(5, &mut |_| false), None, "not even the start holds");
+        assert_eq!(last_refined(1, &mut |_| true), Some(0));
+    }
+
+    fn alternative(favours: &'static str, ct: f64, floor: f64, measures: usize) -> Alternative {
+        let zone = TcpZone { min_m: [0.0, 0.0, ct], max_m: [1.0, 1.0, 2.0], active_s: None };
+        Alternative {
+            favours,
+            measures: vec![Measure::TcpZone(zone)],
+            cost: Cost::new(&CostWeights::default(), ct, floor, measures, 0.0),
+            refined: RefinedCheck { holds: true, verdicts: Vec::new() },
+        }
+    }
+
+    #[test]
+    fn the_frontier_keeps_the_undominated_cheapest_first() {
+        let kept = frontier(
+            vec![
+                alternative("most floor", 0.9, 0.0, 1),
+                alternative("least cost", 0.3, 0.05, 2),
+                alternative("fewest measures", 0.6, 0.06, 2),
+                alternative("least cycle time", 0.2, 0.3, 3),
+            ],
+            4,
+        );
+        let names: Vec<&str> = kept.iter().map(|a| a.favours).collect();
+        // (0.6, 0.06, 2) is dominated by (0.3, 0.05, 2); the rest trade one part for another.
+        assert_eq!(names, ["least cost", "least cycle time", "most floor"]);
+        assert_eq!(frontier(kept, 1).len(), 1);
+    }
 }

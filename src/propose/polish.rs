@@ -152,10 +152,16 @@ pub fn moves(measures: &[Measure], scale: f64, bounds: &Bounds) -> Vec<Vec<Measu
             }
             Measure::DetectionBarrier(b) => {
                 for active_s in window_moves(b.active_s, scale, bounds) {
-                    out.push(replace(vec![Measure::DetectionBarrier(DetectionBarrier { points: b.points.clone(), active_s })]));
+                    out.push(replace(vec![Measure::DetectionBarrier(DetectionBarrier {
+                        points: b.points.clone(),
+                        active_s,
+                    })]));
                 }
                 for points in polyline_moves(&b.points, scale, bounds) {
-                    out.push(replace(vec![Measure::DetectionBarrier(DetectionBarrier { points, active_s: b.active_s })]));
+                    out.push(replace(vec![Measure::DetectionBarrier(DetectionBarrier {
+                        points,
+                        active_s: b.active_s,
+                    })]));
                 }
             }
         }
@@ -225,7 +231,10 @@ fn zone_splits(z: &TcpZone, scale: f64, bounds: &Bounds) -> Vec<(TcpZone, TcpZon
     let [w0, w1] = z.active_s.unwrap_or(bounds.cycle_s);
     let (mid, gap) = ((w0 + w1) / 2.0, (scale * (w1 - w0)).max(MIN_TIME_STEP_S) / 2.0);
     if mid - gap > w0 && mid + gap < w1 {
-        out.push((TcpZone { active_s: Some([w0, mid - gap]), ..*z }, TcpZone { active_s: Some([mid + gap, w1]), ..*z }));
+        out.push((
+            TcpZone { active_s: Some([w0, mid - gap]), ..*z },
+            TcpZone { active_s: Some([mid + gap, w1]), ..*z },
+        ));
     }
     out
 }
