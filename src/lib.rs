@@ -4,7 +4,15 @@
 //! The modules follow the data flow of docs/risk-model.md §1: a [`cell`] file is
 //! loaded and validated; the [`robot`] comes from its URDF ([`mesh`] for geometry,
 //! [`kinematics`] for poses); the [`trajectory`] is resampled into the per-frame
-//! [`scene`], whose footprints live on [`grids`].
+//! [`scene`], whose footprints live on [`grids`]. The [`risk`] model assesses the
+//! scene ([`body`], [`contact`], [`access`], [`limits`]); [`measures`] are applied and
+//! assessed again; [`cost`] prices them for the user; [`refine`] checks a verdict at
+//! finer sampling; [`reasons`] says why each measure is there. The decision process
+//! [`env`] is what the proposers act in: [`propose`] holds the candidate and its
+//! ranking, the trained policy's rollouts (run by [`onnx`]), the cross-entropy search
+//! and polish; training ([`learn`], the `train` feature) is not on that path. The
+//! results are written by [`report`] (tables and JSON), [`record`] (the Markdown
+//! risk-reduction record), [`svg`], and over many cells by [`eval`] and [`generate`].
 
 // Numeric kernels index several parallel arrays with one loop variable; iterator
 // chains would hide which arrays move together.
