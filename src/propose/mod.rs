@@ -696,7 +696,7 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     let refiner = Refiner::new(&assessed.cell, &assessed.scene.robot)?;
     let refined_cells_s = start.elapsed().as_secs_f64();
     let mut judge = CellJudge::new(&assessed, refiner.frames(), assessed.cell.file.cost);
-    let (spec, ranked, mut proposer) = match (policy, &options.proposer) {
+    let Proposed { spec, ranked, info: mut proposer } = match (policy, &options.proposer) {
         (Some(policy), Proposer::Policy(config)) => roll_out(&assessed, policy, config, path)?,
         (_, Proposer::Search(config)) => {
             let mut config = config.clone();
@@ -787,6 +787,15 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     })
 }
 
+/// What a proposer hands the shared flow: its environment at the policy resolution,
+/// its candidates best first (each with the verdict at the cell's own resolution when
+/// the proposer asked for one), and what it did.
+struct Proposed {
+    spec: Arc<EnvSpec>,
+    ranked: Vec<(Candidate, Option<bool>)>,
+    info: ProposerInfo,
+}
+
 /// The search's ranked candidates: CEM at the policy resolution, each new success
 /// cheaper than the cheapest accepted verified by `judge` as it goes.
 fn search(
@@ -794,7 +803,7 @@ fn search(
     judge: &mut CellJudge,
     config: &CemConfig,
     progress: bool,
-) -> Result<(Arc<EnvSpec>, Vec<(Candidate, Option<bool>)>, ProposerInfo), Error> {
+) -> Result<Proposed, Error> {
     let spec = Arc::new(EnvSpec::new(&assessed.cell, config.env)?);
     let bar = progress_bar(progress, config.budget, &assessed.cell.file.name);
     let mut verified = 0usize;
@@ -816,7 +825,7 @@ fn search(
         policy_success: best.is_some_and(|c| c.success),
         verified,
     };
-    Ok((spec, outcome.archive, ProposerInfo::Search(info)))
+    Ok(Proposed { spec, ranked: outcome.archive, info: ProposerInfo::Search(info) })
 }
 
 /// The cell's environment at the policy's resolution; a cell whose observations the
@@ -839,7 +848,7 @@ fn roll_out(
     mut policy: Policy,
     config: &PolicyConfig,
     path: &Path,
-) -> Result<(Arc<EnvSpec>, Vec<(Candidate, Option<bool>)>, ProposerInfo), Error> {
+) -> Result<Proposed, Error> {
     let spec = policy_env(&policy, &assessed.cell)?;
     let digest = cell_digest(&assessed.cell).map_err(|e| InputError::new(path, "", e))?;
     let m = &policy.metadata;
@@ -882,7 +891,7 @@ fn roll_out(
         verified: 0,
         first_accepted_s: None,
     };
-    Ok((spec, ranked, ProposerInfo::Policy { model, rollouts, warning }))
+    Ok(Proposed { spec, ranked, info: ProposerInfo::Policy { model, rollouts, warning } })
 }
 
 /// The engineer's file when `--against` names none: `measures.yaml` beside a cell
