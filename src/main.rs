@@ -563,6 +563,7 @@ fn propose_command(
     let a = &p.assessed;
     let mut proposer_lines = p.proposer_lines();
     proposer_lines.extend(p.polish_lines());
+    proposer_lines.extend(p.alternative_lines());
     let lines = proposer_lines.join("\n");
     let why = riskrl::reasons::lines(&p.reasons, &p.measures);
     let why: String = why.iter().map(|l| format!("{l}\n")).collect();

@@ -494,6 +494,16 @@ impl Proposal {
         md
     }
 
+    /// Each alternative after the proposal with its measures, as measures-file lines.
+    pub fn alternative_lines(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        for a in self.alternatives.iter().skip(1) {
+            lines.push(format!("Alternative, {}: {}", a.favours, a.cost.describe()));
+            lines.extend(a.measures.iter().map(|m| format!("  - {}", measure_line(m))));
+        }
+        lines
+    }
+
     /// What polish and the refined check did, a line each.
     pub fn polish_lines(&self) -> Vec<String> {
         let mut lines: Vec<String> = self
@@ -506,9 +516,13 @@ impl Proposal {
                         s.kept, s.evaluations, s.wall_s
                     )
                 });
+                let from = if FAVOURS.contains(&p.start) {
+                    format!("for the alternative favouring {} (from the proposal)", p.start)
+                } else {
+                    format!("from the {}", p.start.replace('_', " "))
+                };
                 format!(
-                    "Polish from the {}: {}at the cell's own {} of {} moves kept ({:.1} s{}); {} walked back; refined check {}.",
-                    p.start.replace('_', " "),
+                    "Polish {from}: {}at the cell's own {} of {} moves kept ({:.1} s{}); {} walked back; refined check {}.",
                     coarse,
                     p.cell_resolution.kept,
                     p.cell_resolution.evaluations,
@@ -1181,8 +1195,6 @@ fn progress_bar(show: bool, budget: Duration, name: &str) -> ProgressBar {
 
 /// The measures file text `riskrl verify` reads, flow style as an engineer writes it.
 pub fn measures_file_text(measures: &[Measure], cell: &Cell, accepted: bool, proposer: &str) -> String {
-    let pt = |p: &[f64]| format!("[{}]", p.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(", "));
-    let pts = |ps: &[[f64; 2]]| format!("[{}]", ps.iter().map(|p| pt(p)).collect::<Vec<_>>().join(", "));
     let mut s = format!(
         "# Prevention measures proposed by riskrl {} ({proposer}) for the cell `{}`.\n# {}\n# Check with: riskrl verify {} --measures <this file>\nriskrl: 1\nmeasures:",
         env!("CARGO_PKG_VERSION"),
@@ -1200,21 +1212,27 @@ pub fn measures_file_text(measures: &[Measure], cell: &Cell, accepted: bool, pro
     }
     s.push('\n');
     for m in measures {
-        let line = match m {
-            Measure::PhysicalBarrier(b) => format!("physical_barrier: {{ points: {} }}", pts(&b.points)),
-            Measure::DetectionBarrier(b) => {
-                format!("detection_barrier: {{ points: {}, active: {} }}", pts(&b.points), pt(&b.active_s))
-            }
-            Measure::TcpZone(z) => format!(
-                "tcp_zone: {{ min: {}, max: {}{} }}",
-                pt(&z.min_m),
-                pt(&z.max_m),
-                z.active_s.map(|w| format!(", active: {}", pt(&w))).unwrap_or_default()
-            ),
-        };
-        s.push_str(&format!("  - {line}\n"));
+        s.push_str(&format!("  - {}\n", measure_line(m)));
     }
     s
+}
+
+/// One measure as a line of the measures file (flow style).
+pub fn measure_line(m: &Measure) -> String {
+    let pt = |p: &[f64]| format!("[{}]", p.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(", "));
+    let pts = |ps: &[[f64; 2]]| format!("[{}]", ps.iter().map(|p| pt(p)).collect::<Vec<_>>().join(", "));
+    match m {
+        Measure::PhysicalBarrier(b) => format!("physical_barrier: {{ points: {} }}", pts(&b.points)),
+        Measure::DetectionBarrier(b) => {
+            format!("detection_barrier: {{ points: {}, active: {} }}", pts(&b.points), pt(&b.active_s))
+        }
+        Measure::TcpZone(z) => format!(
+            "tcp_zone: {{ min: {}, max: {}{} }}",
+            pt(&z.min_m),
+            pt(&z.max_m),
+            z.active_s.map(|w| format!(", active: {}", pt(&w))).unwrap_or_default()
+        ),
+    }
 }
 
 #[cfg(test)]
