@@ -353,6 +353,19 @@ pub enum Exposure {
     Rare,
 }
 
+impl Exposure {
+    /// The word of the cell file, as the reports print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Exposure::Hourly => "hourly",
+            Exposure::Daily => "daily",
+            Exposure::Weekly => "weekly",
+            Exposure::Yearly => "yearly",
+            Exposure::Rare => "rare",
+        }
+    }
+}
+
 /// A reasonably foreseeable human area (RFHA).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

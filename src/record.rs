@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 
 use crate::body::BodyRegion;
-use crate::cell::{BiomechanicalLimits, Cell, DetectionBarrierSpec, Exposure, SCHEMA_VERSION};
+use crate::cell::{BiomechanicalLimits, Cell, DetectionBarrierSpec, SCHEMA_VERSION};
 use crate::error::InputError;
 use crate::limits::ContactType;
 use crate::measures::{Applied, Measure};
@@ -208,16 +208,6 @@ fn measure_list(ks: &[usize]) -> String {
     }
 }
 
-fn exposure_word(e: Exposure) -> &'static str {
-    match e {
-        Exposure::Hourly => "hourly",
-        Exposure::Daily => "daily",
-        Exposure::Weekly => "weekly",
-        Exposure::Yearly => "yearly",
-        Exposure::Rare => "rare",
-    }
-}
-
 /// The Markdown record.
 pub fn render(input: &RecordInput) -> String {
     let RecordInput { cell, scene, model, before, measures, report, provenance, proposer, reasons, refined } = *input;
@@ -308,7 +298,7 @@ fn scope(md: &mut String, cell: &Cell, scene: &Scene) {
             cell_text(&a.name),
             cell_text(&a.human),
             if human.aware { "aware of the robot" } else { "not aware of the robot" },
-            exposure_word(a.exposure),
+            a.exposure.name(),
             a.during_s.map(|w| format!(", during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
         );
     }
@@ -350,7 +340,7 @@ fn hazard_table(md: &mut String, cell: &Cell, model: &RiskModel, hazards: &BTree
         let h = o.worst;
         let area = model.areas.iter().find(|a| a.name == h.area);
         let aware = area.is_some_and(|a| a.aware);
-        let exposure = cell.file.areas.iter().find(|a| a.name == h.area).map(|a| exposure_word(a.exposure));
+        let exposure = cell.file.areas.iter().find(|a| a.name == h.area).map(|a| a.exposure.name());
         let rho = h.permissible_mps.map(|p| h.speed_mps / p);
         let se = match rho {
             Some(r) => format!("{} (ρ {})", h.severity, ratio_text(r)),
@@ -623,11 +613,12 @@ const NOT_MODELLED: [&str; 10] = [
     "Measurement: riskrl predicts; it does not replace measuring forces and pressures on the real cell.",
 ];
 
-/// Device data against riskrl's placeholders, and S required against actual.
+/// Device data against riskrl's generic defaults, and S required against actual.
 fn light_curtains(md: &mut String, db: &DetectionBarrierSpec, applied: &Applied) {
     let d = DetectionBarrierSpec::default();
-    let flag =
-        |same: bool| if same { " — riskrl's placeholder default: use your device's datasheet value" } else { "" };
+    let flag = |same: bool| {
+        if same { " — riskrl's generic default, no device's value: use your device's datasheet value" } else { "" }
+    };
     md.push_str("### Light curtains\n\n");
     let _ = writeln!(
         md,

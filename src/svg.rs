@@ -625,7 +625,7 @@ fn areas(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
     out.push_str("</g>\n");
     for a in &v.cell.file.areas {
         let colour = v.person_colour(&a.human);
-        let mut detail = format!("{} · {}", a.human, exposure_name(a.exposure));
+        let mut detail = format!("{} · {}", a.human, a.exposure.name());
         if let Some([t0, t1]) = a.during_s {
             detail.push_str(&format!(" · {t0:.2}–{t1:.2} s"));
         }
@@ -640,17 +640,6 @@ fn areas(out: &mut String, c: &Canvas, v: &View, labels: &mut Labels) {
             (b.cx(), b.cy()),
         ];
         labels.add(&lines, &candidates, false);
-    }
-}
-
-fn exposure_name(e: crate::cell::Exposure) -> &'static str {
-    use crate::cell::Exposure;
-    match e {
-        Exposure::Hourly => "hourly",
-        Exposure::Daily => "daily",
-        Exposure::Weekly => "weekly",
-        Exposure::Yearly => "yearly",
-        Exposure::Rare => "rare",
     }
 }
 
