@@ -405,6 +405,19 @@ impl Env {
         }
     }
 
+    /// Starts the next episode on the cell of `spec` (a training set's next draw): a
+    /// new cell brings its own baseline and floor-state cache; the rejection counters
+    /// are kept. The same cell is a plain [`Env::reset`].
+    pub fn reset_to(&mut self, spec: &Arc<EnvSpec>) {
+        if Arc::ptr_eq(&self.spec, spec) {
+            self.reset();
+            return;
+        }
+        let rejections = std::mem::take(&mut self.rejections);
+        *self = Env::new(spec.clone());
+        self.rejections = rejections;
+    }
+
     /// Back to the cell without measures (keeps the rejection counters).
     pub fn reset(&mut self) {
         self.measures.clear();

@@ -258,8 +258,8 @@ struct TrainArgs {
     /// Total environment steps (a resumed run counts on from its checkpoint).
     #[arg(long, value_name = "N", default_value_t = 1_000_000)]
     steps: u64,
-    /// Environments stepped together.
-    #[arg(long, value_name = "E", default_value_t = 16)]
+    /// Environments stepped together (each episode on a cell drawn from CELL...).
+    #[arg(long, value_name = "E", default_value_t = 32)]
     envs: usize,
     /// Seed of initialisation, sampling and minibatches.
     #[arg(long, value_name = "S", default_value_t = 0)]
@@ -274,7 +274,7 @@ struct TrainArgs {
     #[arg(long)]
     resume: bool,
     /// Frames of the policy's view of the cycle.
-    #[arg(long, value_name = "N", default_value_t = 16)]
+    #[arg(long, value_name = "N", default_value_t = 8)]
     frames: usize,
     /// Cells per side of the policy's floor grid.
     #[arg(long, value_name = "N", default_value_t = 32)]
@@ -282,6 +282,27 @@ struct TrainArgs {
     /// Updates between deterministic evaluations and checkpoints.
     #[arg(long, value_name = "N", default_value_t = 10)]
     eval_every: u64,
+    /// PPO passes over each rollout (a resumed run keeps its own).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    epochs: usize,
+    /// Minibatches each pass is split into (a resumed run keeps its own).
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    minibatches: usize,
+    /// The first layers that read each frame's grids (a resumed run keeps its own):
+    /// 8 × 8 patches into 32 channels, the same into 16 (narrow), or three strided
+    /// 3 × 3 convolutions.
+    #[arg(long, value_enum, default_value_t = TrainEncoder::Narrow)]
+    encoder: TrainEncoder,
+    /// Transformer encoder layers (a resumed run keeps its own).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    layers: usize,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum TrainEncoder {
+    Patches,
+    Narrow,
+    Strided,
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -295,7 +316,8 @@ enum TrainDevice {
 struct ProposerArgs {
     /// A trained policy (ONNX). Default: models/policy.onnx, looked for beside the riskrl
     /// executable and in the folders above it, then in the current folder, then in the
-    /// checkout riskrl was built from.
+    /// checkout riskrl was built from. With --search, the search starts from this
+    /// policy's rollouts (none named: a cold start).
     #[arg(long, value_name = "FILE")]
     model: Option<PathBuf>,
     /// Sampled rollouts of the policy beside its deterministic one [default: 16].
@@ -356,13 +378,10 @@ impl ProposerArgs {
             ));
         }
         // Checked here rather than by clap: its refusals run over several lines.
-        if self.search.is_some() && self.model.is_some() {
-            return Err(usage_error("--model", "give either --model or --search, not both".into()));
-        }
-        if self.search.is_some() && self.samples.is_some() {
+        if self.search.is_some() && self.model.is_none() && self.samples.is_some() {
             return Err(usage_error(
                 "--samples",
-                "sets the policy's rollouts; the search (--search) has --budget".into(),
+                "sets the policy's rollouts; a search without --model has none (it has --budget)".into(),
             ));
         }
         if !(1..=MAX_ALTERNATIVES).contains(&self.alternatives) {
@@ -407,6 +426,11 @@ impl ProposerArgs {
         options.against = self.against.clone();
         options.cost = self.cost.clone();
         options.polish_moves = self.polish_moves.unwrap_or(riskrl::propose::MAX_POLISH_EVALUATIONS);
+        // A policy named beside a search seeds it with its rollouts.
+        if let (Some(_), Some(model)) = (self.search, &self.model) {
+            let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
+            options.warm_start = Some(PolicyConfig { model: model.clone(), samples, seed: self.seed });
+        }
         Ok(options)
     }
 }
@@ -668,6 +692,7 @@ fn propose_command(
 /// `train`: PPO; the evaluations of the last update are printed at the end.
 #[cfg(feature = "train")]
 fn train_command(a: TrainArgs) -> Result<i32, Error> {
+    use riskrl::learn::policy::FrameEncoder;
     use riskrl::learn::train::{TrainOptions, Trainer};
     let env = riskrl::env::EnvConfig { frames: a.frames, rows: a.grid, cols: a.grid, ..Default::default() };
     let options = TrainOptions {
@@ -680,6 +705,17 @@ fn train_command(a: TrainArgs) -> Result<i32, Error> {
         resume: a.resume,
         env,
         eval_every: a.eval_every,
+        epochs: a.epochs,
+        minibatches: a.minibatches,
+        policy: riskrl::learn::policy::PolicyConfig {
+            encoder: match a.encoder {
+                TrainEncoder::Patches => FrameEncoder::Patches { patch: 8 },
+                TrainEncoder::Narrow => FrameEncoder::NarrowPatches { patch: 8 },
+                TrainEncoder::Strided => FrameEncoder::Strided,
+            },
+            layers: a.layers,
+            ..Default::default()
+        },
         progress: true,
     };
     let mut trainer = Trainer::new(options)?;

@@ -23,16 +23,24 @@ fn metadata() -> Vec<(String, String)> {
     model.metadata_props.into_iter().map(|e| (e.key, e.value)).collect()
 }
 
-/// A graph with the contract's four inputs, to which `body` adds its nodes.
+/// A size the shipped policy's metadata give.
+fn size(meta: &[(String, String)], key: &str) -> usize {
+    meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.parse().unwrap()).unwrap_or_else(|| panic!("no {key}"))
+}
+
+/// A graph with the contract's four inputs at the shipped policy's sizes, to which
+/// `body` adds its nodes.
 fn model(body: impl FnOnce(&mut GraphBuilder)) -> ModelProto {
+    let meta = metadata();
+    let (frames, rows, cols) = (size(&meta, "riskrl.frames"), size(&meta, "riskrl.rows"), size(&meta, "riskrl.cols"));
     let mut g = GraphBuilder::new("hostile");
     let b = || Dim::Named("batch");
-    g.input("grids", &[b(), Dim::Fixed(16), Dim::Fixed(8), Dim::Fixed(32), Dim::Fixed(32)]);
-    g.input("tcp", &[b(), Dim::Fixed(16), Dim::Fixed(15)]);
-    g.input("actions", &[b(), Dim::Fixed(16), Dim::Fixed(8)]);
+    g.input("grids", &[b(), Dim::Fixed(frames), Dim::Fixed(8), Dim::Fixed(rows), Dim::Fixed(cols)]);
+    g.input("tcp", &[b(), Dim::Fixed(frames), Dim::Fixed(size(&meta, "riskrl.tcp_width"))]);
+    g.input("actions", &[b(), Dim::Fixed(size(&meta, "riskrl.max_actions")), Dim::Fixed(8)]);
     g.input("mask", &[b(), Dim::Fixed(5)]);
     body(&mut g);
-    g.finish("hostile", &metadata())
+    g.finish("hostile", &meta)
 }
 
 /// `model` with the last node's domain set to `domain`.

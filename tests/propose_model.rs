@@ -207,11 +207,25 @@ fn a_cell_the_policy_was_not_trained_on_gets_a_warning() {
         assert_eq!(code, Some(0), "{cell}: {stderr}");
         let warning: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
         assert_eq!(warning.len(), 1, "{cell}: {stderr}");
-        for part in [says, "may not be accepted", "riskrl train", cell.as_str()] {
+        // Its robot, grid, cycle and areas are the example's, which the policy saw.
+        let inside = "it lies inside the training cells' ranges (robot arm6; grid 3.20 × 3.20 m";
+        for part in [says, inside, "may not be accepted", "riskrl train", cell.as_str()] {
             assert!(warning[0].contains(part), "{cell}: `{part}` not in {stderr}");
             assert!(stdout.contains(part), "{cell}: the report lacks `{part}`:\n{stdout}");
         }
     }
+    // Twice as wide a floor as any training cell's: the warning says which feature and
+    // how far.
+    let wide =
+        variant_of("workspace-sharing", &dir, "wide.yaml", |t| t.replace("size: [3.2, 3.2]", "size: [9.6, 3.2]"));
+    let (code, _, stderr, _) = run(&["propose", &wide, "--model", &model], &[], PROPOSE_LIMIT);
+    assert_eq!(code, Some(0), "{stderr}");
+    let warning: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(warning.len(), 1, "{stderr}");
+    assert!(
+        warning[0].contains("it lies outside the training cells' ranges in grid x extent 9.60 m (trained"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -315,4 +329,30 @@ fn a_missing_runtime_is_exit_3_with_the_install_hint() {
             assert!(stderr.contains(part), "`{part}` not in {stderr}");
         }
     }
+}
+
+/// `propose --search cem --model FILE`: the search replays the policy's rollouts
+/// before its first population (their episodes count as assessments) and the JSON
+/// names the model; one iteration of 16 plus the 5 replays ends accepted on a cell the
+/// policy was trained on.
+#[test]
+fn a_search_started_from_the_policy_replays_its_rollouts_first() {
+    use riskrl::propose::cem::CemConfig;
+    use riskrl::propose::{PolicyConfig, ProposeOptions, Proposer, propose};
+    let cem = CemConfig {
+        budget: Duration::from_secs(600),
+        seed: 1,
+        population: 16,
+        max_iterations: Some(1),
+        ..Default::default()
+    };
+    let mut options = ProposeOptions::new(Proposer::Search(cem), Duration::from_secs(600));
+    options.polish_moves = 10;
+    options.warm_start = Some(PolicyConfig { model: shipped_model(), samples: 4, seed: 0 });
+    let p = propose(&example("workspace-sharing"), &options).unwrap();
+    let search = p.proposer.search().unwrap();
+    assert_eq!(search.stats.warm_start, 5, "the deterministic rollout and 4 samples");
+    assert_eq!(search.stats.assessments, 16 + 5);
+    assert!(search.warm_start_model.as_deref().is_some_and(|m| m.ends_with("policy.onnx")));
+    assert!(p.accepted());
 }

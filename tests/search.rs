@@ -211,6 +211,7 @@ fn bad_usage_is_refused_in_one_line() {
     std::fs::write(broken.join("a.yaml"), common::ur5e_cell_yaml()).unwrap();
     std::fs::write(broken.join("b.yaml"), common::ur5e_cell_yaml().replace("payload: 2.0", "payload: -2.0")).unwrap();
     let nowhere = s(&dir.join("no/such/folder/m.yaml"));
+    let missing_model = s(&dir.join("no/such/folder/p.onnx"));
     let (empty, broken) = (s(&empty), s(&broken));
     let cem = ["--search", "cem"];
     let cases: Vec<(&str, Vec<&str>, &[&str])> = vec![
@@ -226,9 +227,9 @@ fn bad_usage_is_refused_in_one_line() {
             &["m.yaml", "cannot read"],
         ),
         (
-            "a model and a search",
-            [&["propose", &cell, "--model", "p.onnx"][..], &cem].concat(),
-            &["--model", "not both"],
+            "a missing model to start the search from",
+            [&["propose", &cell, "--model", &missing_model][..], &cem].concat(),
+            &["p.onnx"],
         ),
         (
             "samples for a search",

@@ -23,6 +23,9 @@ fn tiny_options(out: PathBuf, steps: u64, resume: bool) -> TrainOptions {
         resume,
         env: EnvConfig { frames: 2, rows: 8, cols: 8, surface_points: 50 },
         eval_every: 1,
+        epochs: 4,
+        minibatches: 4,
+        policy: PolicyConfig::default(),
         progress: false,
     }
 }
@@ -294,6 +297,9 @@ fn train_sizes_and_clashing_cells_are_refused_before_anything_is_allocated() {
         ("one frame", vec![&tiny, "--frames", "1"], &["--frames", "2 to 64"]),
         ("a grid of 4 cells", vec![&tiny, "--grid", "4"], &["--grid", "8 to 128"]),
         ("a resume without a checkpoint", vec![&tiny, "--resume"], &["--resume", "no training checkpoint"]),
+        ("no epochs", vec![&tiny, "--epochs", "0"], &["--epochs", "1 to 100"]),
+        ("more minibatches than samples", vec![&tiny, "--envs", "2", "--minibatches", "65"], &["--minibatches", "64"]),
+        ("a deep network", vec![&tiny, "--layers", "1000000"], &["--layers", "0 to 32"]),
         (
             "cells whose names read alike as file names",
             vec![&spaced, &underscored, "--steps", "64"],
@@ -342,6 +348,9 @@ fn ppo_learns_an_accepted_proposal_for_the_tiny_cell() {
         resume: false,
         env: EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 200 },
         eval_every: 1,
+        epochs: 4,
+        minibatches: 4,
+        policy: PolicyConfig::default(),
         progress: false,
     };
     let started = Instant::now();

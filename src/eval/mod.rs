@@ -294,9 +294,11 @@ impl Plan {
     pub fn new(cells: &[CellEntry], options: &ProposeOptions, shard: Shard) -> Result<Plan, Error> {
         shard.fits(cells.len())?;
         // A policy that cannot read one of the cells is refused before the first proposal.
-        let policy = match &options.proposer {
-            Proposer::Policy(config) => Some(crate::onnx::runtime::Policy::load(&config.model)?),
-            Proposer::Search(_) => None,
+        let policy = match (&options.proposer, &options.warm_start) {
+            (Proposer::Policy(config), _) | (Proposer::Search(_), Some(config)) => {
+                Some(crate::onnx::runtime::Policy::load(&config.model)?)
+            }
+            (Proposer::Search(_), None) => None,
         };
         let mine: Vec<CellEntry> = cells.iter().filter(|c| shard.holds(c.index)).cloned().collect();
         for c in &mine {
@@ -307,7 +309,8 @@ impl Plan {
             // shard's earlier cells have had their search time.
             if let Some(policy) = &policy {
                 crate::propose::policy_env(policy, &cell)?;
-            } else if let Proposer::Search(config) = &options.proposer {
+            }
+            if let Proposer::Search(config) = &options.proposer {
                 crate::env::EnvSpec::new(&cell, config.env)?;
             }
             reference::load(&c.path, &cell)?;

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use tch::{Kind, Tensor, nn};
 
-use super::policy::{FrameEncoder, ObsDims, PolicyConfig};
+use super::policy::{ObsDims, PolicyConfig, encoder_layers};
 use crate::onnx::contract::{
     INPUT_ACTIONS, INPUT_GRIDS, INPUT_MASK, INPUT_TCP, MASKED_LOGIT, OUTPUT_PARAM_LOG_STD, OUTPUT_PARAM_MEAN,
     OUTPUT_TYPE_LOGITS, OUTPUT_VALUE, PolicyMetadata, TrainingSummary,
@@ -108,11 +108,7 @@ pub fn policy_model(vs: &nn::VarStore, dims: &ObsDims, config: &PolicyConfig, me
     let coords_shape = g.op("Concat", &[&bt, &rest], &[("axis", Attr::Int(0))]);
     let coords = g.op("Expand", &[&coords, &coords_shape], &[]);
     let mut x = g.op("Concat", &[&frames, &coords], &[("axis", Attr::Int(1))]);
-    let layers: Vec<(usize, usize, usize)> = match config.encoder {
-        FrameEncoder::Strided => vec![(3, 2, 1), (3, 2, 1), (3, 2, 1)],
-        FrameEncoder::Patches { patch } => vec![(patch, patch, 0), (3, 1, 1)],
-    };
-    for (i, (kernel, stride, pad)) in layers.into_iter().enumerate() {
+    for (i, (_, kernel, stride, pad)) in encoder_layers(config.encoder).into_iter().enumerate() {
         let wt = w.init(&mut g, &format!("cnn.conv{i}.weight"));
         let bs = w.init(&mut g, &format!("cnn.conv{i}.bias"));
         let (kernel, stride, pad) = (kernel as i64, stride as i64, pad as i64);
@@ -258,7 +254,7 @@ fn coordinate_channels(h: usize, w: usize) -> Vec<f32> {
 mod tests {
     use super::*;
     use crate::env::CHANNELS;
-    use crate::learn::policy::RiskPolicy;
+    use crate::learn::policy::{FrameEncoder, RiskPolicy};
     use crate::learn::ppo::ActorCritic;
 
     fn dims() -> ObsDims {
@@ -296,10 +292,12 @@ mod tests {
         tch::manual_seed(7);
         let d = dims();
         let path = std::env::temp_dir().join(format!("riskrl-parity-{}.onnx", std::process::id()));
-        for encoder in [FrameEncoder::Patches { patch: 4 }, FrameEncoder::Strided] {
+        for encoder in
+            [FrameEncoder::Patches { patch: 4 }, FrameEncoder::NarrowPatches { patch: 4 }, FrameEncoder::Strided]
+        {
             let config = PolicyConfig { encoder, d_model: 32, heads: 4, ffn: 48, ..Default::default() };
             let (vs, net) = random_policy(d, config);
-            let training = TrainingSummary { cells: vec![], steps: 0, seed: 7, envs: 1, wall_s: 0.0 };
+            let training = TrainingSummary { cells: vec![], steps: 0, seed: 7, envs: 1, wall_s: 0.0, set: None };
             let env_config = crate::env::EnvConfig { frames: d.frames, rows: d.rows, cols: d.cols, surface_points: 50 };
             let model = policy_model(&vs, &d, &config, &metadata(&d, env_config, training));
             std::fs::write(&path, crate::onnx::graph::encode(&model)).unwrap();
@@ -363,7 +361,7 @@ mod checker {
         let vs = nn::VarStore::new(tch::Device::Cpu);
         let _net = RiskPolicy::new(&vs.root(), d, config);
         let env = crate::env::EnvConfig { frames: 4, rows: 32, cols: 32, surface_points: 200 };
-        let training = TrainingSummary { cells: vec![], steps: 0, seed: 3, envs: 1, wall_s: 0.0 };
+        let training = TrainingSummary { cells: vec![], steps: 0, seed: 3, envs: 1, wall_s: 0.0, set: None };
         let bytes = crate::onnx::graph::encode(&policy_model(&vs, &d, &config, &metadata(&d, env, training)));
         let path = std::env::temp_dir().join(format!("riskrl-checker-{}.onnx", std::process::id()));
         std::fs::write(&path, bytes).unwrap();

@@ -19,6 +19,19 @@ pub enum FrameEncoder {
     /// A `patch` × `patch` stride-`patch` convolution (32 channels) and one 3 × 3:
     /// far fewer multiply-adds at full resolution.
     Patches { patch: usize },
+    /// The same with 16 channels in both convolutions: about 2.3 times fewer
+    /// multiply-adds per frame, for the generalist's training rate (docs/training.md).
+    NarrowPatches { patch: usize },
+}
+
+impl FrameEncoder {
+    /// The patch size of a patch encoder.
+    pub fn patch(&self) -> Option<usize> {
+        match *self {
+            FrameEncoder::Strided => None,
+            FrameEncoder::Patches { patch } | FrameEncoder::NarrowPatches { patch } => Some(patch),
+        }
+    }
 }
 
 /// Network sizes (configuration, saved with checkpoints).
@@ -73,10 +86,11 @@ impl ObsDims {
 }
 
 /// The frame encoder's convolutions as (out channels, kernel, stride, padding).
-fn encoder_layers(encoder: FrameEncoder) -> Vec<(usize, usize, usize, usize)> {
+pub(crate) fn encoder_layers(encoder: FrameEncoder) -> Vec<(usize, usize, usize, usize)> {
     match encoder {
         FrameEncoder::Strided => vec![(16, 3, 2, 1), (32, 3, 2, 1), (32, 3, 2, 1)],
         FrameEncoder::Patches { patch } => vec![(32, patch, patch, 0), (32, 3, 1, 1)],
+        FrameEncoder::NarrowPatches { patch } => vec![(16, patch, patch, 0), (16, 3, 1, 1)],
     }
 }
 
@@ -127,20 +141,52 @@ fn conv_out(n: usize, k: usize, s: usize, p: usize) -> usize {
     (n + 2 * p - k) / s + 1
 }
 
-fn frame_encoder(vs: &nn::Path, dims: &ObsDims, config: &PolicyConfig) -> nn::Sequential {
+/// The frame encoder: its first convolution, kept apart so that the forward pass can
+/// apply it to the grids and the coordinate channels separately, and the layers after.
+struct FrameLayers {
+    first: nn::Conv2D,
+    stride: i64,
+    padding: i64,
+    rest: nn::Sequential,
+}
+
+fn frame_encoder(vs: &nn::Path, dims: &ObsDims, config: &PolicyConfig) -> FrameLayers {
     let c = dims.channels + 2;
     let (mut h, mut w) = (dims.rows, dims.cols);
-    let mut seq = nn::seq();
-    let mut channels = c;
-    for (i, (out, k, s, p)) in encoder_layers(config.encoder).into_iter().enumerate() {
-        seq = seq.add(conv(vs, &format!("conv{i}"), channels, out, k, s, p)).add_fn(|x| x.relu());
+    let layers = encoder_layers(config.encoder);
+    let (out, k, s, p) = layers[0];
+    let first = conv(vs, "conv0", c, out, k, s, p);
+    let mut rest = nn::seq().add_fn(|x| x.relu());
+    let mut channels = out;
+    (h, w) = (conv_out(h, k, s, p), conv_out(w, k, s, p));
+    for (i, &(out, k, s, p)) in layers.iter().enumerate().skip(1) {
+        rest = rest.add(conv(vs, &format!("conv{i}"), channels, out, k, s, p)).add_fn(|x| x.relu());
         channels = out;
         h = conv_out(h, k, s, p);
         w = conv_out(w, k, s, p);
     }
-    seq.add_fn(|x| x.flatten(1, -1))
+    let rest = rest
+        .add_fn(|x| x.flatten(1, -1))
         .add(orthogonal(vs, "proj", channels * h * w, config.d_model, std::f64::consts::SQRT_2))
-        .add_fn(|x| x.relu())
+        .add_fn(|x| x.relu());
+    FrameLayers { first, stride: s as i64, padding: p as i64, rest }
+}
+
+impl FrameLayers {
+    /// `grids [B·T, C, H, W]` with the coordinate channels `coords [1, 2, H, W]`: the
+    /// first convolution of their concatenation is the convolution of the grids plus
+    /// that of the coordinates (zero padding pads both alike), and the second term is
+    /// the same for every frame: worked out once and broadcast, so that no copy of the
+    /// grids with two more channels is made (the ONNX graph concatenates, with the
+    /// same result).
+    fn forward(&self, grids: &Tensor, coords: &Tensor) -> Tensor {
+        let c = grids.size()[1];
+        let w = &self.first.ws;
+        let (s, p) = ([self.stride, self.stride], [self.padding, self.padding]);
+        let x = grids.conv2d(&w.narrow(1, 0, c), self.first.bs.as_ref(), s, p, [1, 1], 1)
+            + coords.conv2d(&w.narrow(1, c, 2), None::<Tensor>, s, p, [1, 1], 1);
+        self.rest.forward(&x)
+    }
 }
 
 struct EncoderLayer {
@@ -187,7 +233,7 @@ pub struct RiskPolicy {
     config: PolicyConfig,
     d: i64,
     coords: Tensor,
-    frames: nn::Sequential,
+    frames: FrameLayers,
     tcp: nn::Sequential,
     frame_proj: nn::Linear,
     frame_embedding: Tensor,
@@ -259,10 +305,9 @@ impl ActorCritic for RiskPolicy {
         let tcp_len = t * o.tcp_width as i64;
         // Column slices of the rows are strided: reshape copies where view cannot.
         let grids = obs.narrow(1, 0, grid_len).reshape([b * t, c, h, w]);
-        let grids = Tensor::cat(&[grids, self.coords.expand([b * t, 2, h, w], false)], 1);
         let tcp = obs.narrow(1, grid_len, tcp_len).reshape([b * t, o.tcp_width as i64]);
         let actions = obs.narrow(1, grid_len + tcp_len, n * a).reshape([b, n, a]);
-        let frame = Tensor::cat(&[self.frames.forward(&grids), self.tcp.forward(&tcp)], 1);
+        let frame = Tensor::cat(&[self.frames.forward(&grids, &self.coords), self.tcp.forward(&tcp)], 1);
         let frame_tokens = self.frame_proj.forward(&frame).view([b, t, self.d]) + &self.frame_embedding;
         let action_tokens = self.action_proj.forward(&actions) + &self.action_position;
         // A padding action row has no type set.

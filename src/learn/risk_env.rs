@@ -12,16 +12,22 @@ use std::sync::Arc;
 
 use super::{Encoding, EnvShape, ObsPart, Outcome, VecEnvironment};
 use crate::env::{ACTION_TYPES, Action, ActionType, Env, EnvSpec, Step, VecEnv};
+use crate::rng::SplitMix64;
 
 /// Every grid channel is 0/1 or a risk level k/5: one byte per value in the rollout.
 const GRID_LEVELS: u8 = 5;
 /// Parameters per action.
 const PARAMS: usize = 3;
 
-/// Environments over one or more cells with the same observation sizes; environment
-/// i runs cell i mod (number of cells).
+/// Environments over a training set of one or more cells with the same observation
+/// sizes. Environment i starts on cell i mod (number of cells); every later episode
+/// runs on a cell drawn uniformly from the set, so that each environment sees every
+/// cell and a rollout mixes them whatever their count beside the environments'.
 pub struct RiskVecEnv {
     pub inner: VecEnv,
+    specs: Vec<Arc<EnvSpec>>,
+    /// Draws the cell of each new episode (seeded: the same run, the same draws).
+    draws: SplitMix64,
     sizes: [usize; 4],
     steps: Vec<Step>,
     actions: Vec<Action>,
@@ -31,7 +37,7 @@ impl RiskVecEnv {
     /// # Errors
     /// When the cells' observations differ in size (frames, grid, TCP zones or
     /// `max_actions`): one policy cannot read both. The message names the two cells.
-    pub fn new(specs: &[Arc<EnvSpec>], num_envs: usize) -> Result<RiskVecEnv, String> {
+    pub fn new(specs: &[Arc<EnvSpec>], num_envs: usize, seed: u64) -> Result<RiskVecEnv, String> {
         let first = specs.first().ok_or("no cell to train on")?;
         let sizes = first.observation_sizes();
         if let Some(other) = specs.iter().find(|s| s.observation_sizes() != sizes) {
@@ -45,6 +51,8 @@ impl RiskVecEnv {
         let envs = (0..num_envs).map(|i| Env::new(specs[i % specs.len()].clone())).collect();
         Ok(RiskVecEnv {
             inner: VecEnv { envs },
+            specs: specs.to_vec(),
+            draws: SplitMix64::new(seed ^ 0xCE11_D2A7),
             sizes,
             steps: vec![
                 Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false };
@@ -52,6 +60,11 @@ impl RiskVecEnv {
             ],
             actions: vec![Action { kind: ActionType::End, p: [0.0; PARAMS] }; num_envs],
         })
+    }
+
+    /// The cell each environment's current episode runs on (indices into the set).
+    pub fn cells_now(&self) -> Vec<usize> {
+        self.inner.envs.iter().map(|e| self.specs.iter().position(|s| Arc::ptr_eq(s, e.spec())).unwrap_or(0)).collect()
     }
 
     /// The observation layout of these cells.
@@ -120,8 +133,13 @@ impl VecEnvironment for RiskVecEnv {
             *a = Action::decode(kinds[i], &params[i * PARAMS..(i + 1) * PARAMS]);
         }
         self.inner.step(&self.actions, &mut self.steps);
-        for (o, s) in out.iter_mut().zip(&self.steps) {
+        for ((o, s), env) in out.iter_mut().zip(&self.steps).zip(&mut self.inner.envs) {
             *o = outcome(s);
+            // The step has already reset a finished episode on its own cell.
+            if o.terminated && self.specs.len() > 1 {
+                let next = (self.draws.next_u64() % self.specs.len() as u64) as usize;
+                env.reset_to(&self.specs[next]);
+            }
         }
     }
 }
@@ -143,7 +161,7 @@ mod tests {
     #[test]
     fn observations_masks_and_parameter_use_round_trip_through_the_rollout() {
         let spec = spec();
-        let mut env = RiskVecEnv::new(std::slice::from_ref(&spec), 2).unwrap();
+        let mut env = RiskVecEnv::new(std::slice::from_ref(&spec), 2, 0).unwrap();
         let shape = env.shape();
         let (l, k, p) = (shape.obs_len(), shape.action_types, shape.params);
         let mut obs = vec![0f32; 2 * l];
@@ -185,6 +203,37 @@ mod tests {
         assert_eq!(o.reward, -0.5);
     }
 
+    /// Each environment starts on cell i mod N, then draws a cell per episode: over
+    /// many END-at-once episodes every environment runs every cell, the draws are the
+    /// same for the same seed, and another seed draws otherwise.
+    #[test]
+    fn every_environment_draws_every_cell_of_the_training_set() {
+        let a = spec();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/direct-collaboration/cell.yaml");
+        let b = Arc::new(EnvSpec::new(&Cell::load(&path).unwrap(), a.config).unwrap());
+        let specs = [a.clone(), b.clone(), a.clone()];
+        let history = |seed: u64| {
+            let mut env = RiskVecEnv::new(&specs, 2, seed).unwrap();
+            let mut out = vec![Outcome::default(); 2];
+            let mut seen = vec![env.cells_now()];
+            for _ in 0..40 {
+                env.step(&[4, 4], &[0.0; 6], &mut out, &mut []);
+                assert!(out.iter().all(|o| o.terminated), "END ends the episode");
+                seen.push(env.cells_now());
+            }
+            seen
+        };
+        let seen = history(7);
+        assert_eq!(seen[0], [0, 1], "the first episodes run cell i mod N");
+        for e in 0..2 {
+            let cells: std::collections::BTreeSet<usize> = seen.iter().map(|now| now[e]).collect();
+            // Indices 0 and 2 are the same spec: `cells_now` names the first of them.
+            assert_eq!(cells.into_iter().collect::<Vec<_>>(), [0, 1], "environment {e}");
+        }
+        assert_eq!(history(7), seen);
+        assert_ne!(history(8), seen);
+    }
+
     #[test]
     fn cells_with_different_observations_are_refused() {
         let a = spec();
@@ -192,7 +241,7 @@ mod tests {
         let mut cell = Cell::load(&path).unwrap();
         cell.file.measures.max_actions = 8;
         let b = Arc::new(EnvSpec::new(&cell, a.config).unwrap());
-        let e = RiskVecEnv::new(&[a, b], 2).err().unwrap();
+        let e = RiskVecEnv::new(&[a, b], 2, 0).err().unwrap();
         assert!(e.contains("different sizes"), "{e}");
     }
 }
@@ -218,7 +267,7 @@ mod ppo_tests {
         let cell = Cell::load(&path).unwrap();
         let spec =
             Arc::new(EnvSpec::new(&cell, EnvConfig { frames: 2, rows: 8, cols: 8, surface_points: 50 }).unwrap());
-        let mut env = RiskVecEnv::new(std::slice::from_ref(&spec), 4).unwrap();
+        let mut env = RiskVecEnv::new(std::slice::from_ref(&spec), 4, 0).unwrap();
         let shape = env.shape();
         assert_eq!((shape.action_types, shape.params), (5, 3));
         let sizes = spec.observation_sizes();

@@ -102,7 +102,8 @@ impl Rollout {
             match part.encoding {
                 Encoding::Float => self.floats.extend_from_slice(values),
                 Encoding::Levels { steps } => {
-                    self.levels.extend(values.iter().map(|&v| encode_level(v, steps, part.name)))
+                    let table = level_table(steps);
+                    self.levels.extend(values.iter().map(|&v| encode_level(v, steps, &table, part.name)))
                 }
             }
             at += part.len;
@@ -140,7 +141,8 @@ impl Rollout {
                         f = &f[part.len..];
                     }
                     Encoding::Levels { steps } => {
-                        obs.extend(l[..part.len].iter().map(|&b| decode_level(b, steps)));
+                        let table = level_table(steps);
+                        obs.extend(l[..part.len].iter().map(|&b| table[b as usize]));
                         l = &l[part.len..];
                     }
                 }
@@ -168,10 +170,18 @@ fn decode_level(byte: u8, steps: u8) -> f32 {
     byte as f32 / steps as f32
 }
 
-fn encode_level(v: f32, steps: u8, part: &str) -> u8 {
-    let k = (v * steps as f32).round();
+/// The 256 values a byte decodes to: the same divisions as [`decode_level`], looked up
+/// (a rollout encodes and decodes millions of grid values per update).
+fn level_table(steps: u8) -> [f32; 256] {
+    std::array::from_fn(|b| decode_level(b as u8, steps))
+}
+
+fn encode_level(v: f32, steps: u8, table: &[f32; 256], part: &str) -> u8 {
+    // Rounds a non-negative value to the nearest level; a negative one or NaN lands on
+    // 0 and, like any value off the levels, fails the exact check.
+    let k = (v * steps as f32 + 0.5) as usize;
     assert!(
-        (0.0..=255.0).contains(&k) && decode_level(k as u8, steps) == v,
+        k < 256 && table[k] == v,
         "observation part {part} holds {v}, not a multiple of 1/{steps} in 0..=255/{steps}"
     );
     k as u8
@@ -245,9 +255,19 @@ mod tests {
     #[test]
     fn every_level_of_the_risk_grid_round_trips() {
         // The environment writes levels as `l as f32 / 5.0`.
+        let table = level_table(5);
         for l in 0..=5u8 {
             let v = l as f32 / 5.0;
-            assert_eq!(decode_level(encode_level(v, 5, "R/5"), 5).to_bits(), v.to_bits());
+            assert_eq!(decode_level(encode_level(v, 5, &table, "R/5"), 5).to_bits(), v.to_bits());
+        }
+    }
+
+    #[test]
+    fn negative_nan_and_too_large_values_are_refused() {
+        let table = level_table(5);
+        for v in [-0.2f32, f32::NAN, 51.2, 1e9, 0.1] {
+            let caught = std::panic::catch_unwind(|| encode_level(v, 5, &table, "grids"));
+            assert!(caught.is_err(), "{v} was encoded");
         }
     }
 

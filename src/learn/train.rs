@@ -13,16 +13,20 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn};
 
 use super::EnvShape;
-use super::policy::{FrameEncoder, ObsDims, PolicyConfig, RiskPolicy};
+use super::policy::{ObsDims, PolicyConfig, RiskPolicy};
 use super::ppo::{ActorCritic, Ppo, PpoConfig, RateAnchor, UpdateStats, deterministic_action};
 use super::risk_env::{RiskVecEnv, observe_one};
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, Action, CHANNELS, Env, EnvConfig, EnvSpec, Episode, Observation};
 use crate::error::{Error, InputError};
 use crate::measures::{Measure, validate_measure};
 use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
+use crate::onnx::training_set::{CellTraits, TrainingSet};
 use crate::propose::{AssessedCell, file_form, measures_file_text};
 use crate::svg::{CurvePoint, learning_curve};
 use crate::text::shown_path;
+
+/// Steps per environment per rollout: two episodes of 16 actions.
+const ROLLOUT_STEPS: usize = 32;
 
 /// Files in the output folder.
 const CHECKPOINT_JSON: &str = "checkpoint.json";
@@ -86,6 +90,12 @@ pub struct TrainOptions {
     pub env: EnvConfig,
     /// Iterations between deterministic evaluations and checkpoints.
     pub eval_every: u64,
+    /// PPO epochs per update and minibatches per epoch of a new run (a resumed run
+    /// keeps its checkpoint's).
+    pub epochs: usize,
+    pub minibatches: usize,
+    /// The network of a new run (a resumed run keeps its checkpoint's).
+    pub policy: PolicyConfig,
     pub progress: bool,
 }
 
@@ -123,6 +133,9 @@ pub struct Checkpoint {
     /// out from their step count, [`rate_anchor_of_older`]).
     #[serde(default)]
     pub rate_anchor: Option<RateAnchor>,
+    /// The ranges of the training cells' features, for the policy file's metadata.
+    #[serde(default)]
+    pub training_set: Option<TrainingSet>,
 }
 
 fn observation_v1() -> Observation {
@@ -263,17 +276,17 @@ impl Trainer {
                 }
                 (c.policy, c.ppo.clone(), c.seed)
             }
-            None => (PolicyConfig::default(), risk_ppo_config(), options.seed),
+            None => (options.policy, risk_ppo_config(&options), options.seed),
         };
         check_memory(options.envs, &ppo_config, &dims)?;
         let specs: Vec<Arc<EnvSpec>> = cells.iter().map(|c| c.spec.clone()).collect();
-        let env = RiskVecEnv::new(&specs, options.envs).map_err(|m| usage("CELL", m))?;
+        let resumed_at = checkpoint.as_ref().map_or(0, |c| c.global_step);
+        let env = RiskVecEnv::new(&specs, options.envs, seed ^ resumed_at).map_err(|m| usage("CELL", m))?;
         std::fs::create_dir_all(&options.out).map_err(|e| {
             usage("--out", format!("cannot create {}: {}", shown_path(&options.out), crate::files::plain_io_error(&e)))
         })?;
         ppo_config.total_steps = options.steps;
-        // A resumed run draws fresh samples rather than repeating the first ones.
-        let resumed_at = checkpoint.as_ref().map_or(0, |c| c.global_step);
+        // A resumed run draws fresh samples (and cells) rather than repeating the first ones.
         tch::manual_seed((seed ^ resumed_at) as i64);
         let mut vs = nn::VarStore::new(device);
         let net = RiskPolicy::new(&vs.root(), dims, policy);
@@ -488,6 +501,13 @@ impl Trainer {
             best_policy: self.best_policy.clone(),
             observation: Observation::CURRENT,
             rate_anchor: Some(self.ppo.rate_anchor),
+            training_set: Some(TrainingSet::of(
+                &self
+                    .cells
+                    .iter()
+                    .map(|c| CellTraits::of(&c.assessed.cell, &c.assessed.scene.robot.name))
+                    .collect::<Vec<_>>(),
+            )),
         }
     }
 
@@ -514,6 +534,22 @@ fn check_options(o: &TrainOptions) -> Result<(), Error> {
     }
     if o.eval_every == 0 {
         return Err(usage("--eval-every", "evaluate at least every update (1 or more)".into()));
+    }
+    if o.policy.layers > MAX_LAYERS {
+        return Err(usage("--layers", format!("layers are 0 to {MAX_LAYERS}; got {}", o.policy.layers)));
+    }
+    if !(1..=MAX_EPOCHS).contains(&o.epochs) {
+        return Err(usage("--epochs", format!("epochs are 1 to {MAX_EPOCHS}; got {}", o.epochs)));
+    }
+    if !(1..=MAX_MINIBATCHES).contains(&o.minibatches) || o.minibatches > o.envs.saturating_mul(ROLLOUT_STEPS) {
+        return Err(usage(
+            "--minibatches",
+            format!(
+                "minibatches are 1 to {MAX_MINIBATCHES} and at most the {} samples of a rollout; got {}",
+                o.envs.saturating_mul(ROLLOUT_STEPS),
+                o.minibatches
+            ),
+        ));
     }
     let c = o.env;
     if !(MIN_FRAMES..=MAX_FRAMES).contains(&c.frames) {
@@ -601,9 +637,16 @@ fn keep_freed_memory() {
 }
 
 /// PPO settings for the risk environment: CleanRL's defaults, with rollouts of 32
-/// steps (two episodes of 16 actions) and the statistics over 1000 episodes.
-fn risk_ppo_config() -> PpoConfig {
-    PpoConfig { num_steps: 32, stats_window: STATS_EPISODES, ..PpoConfig::default() }
+/// steps (two episodes of 16 actions), the epochs and minibatches asked for and the
+/// statistics over 1000 episodes.
+fn risk_ppo_config(o: &TrainOptions) -> PpoConfig {
+    PpoConfig {
+        num_steps: ROLLOUT_STEPS,
+        update_epochs: o.epochs,
+        num_minibatches: o.minibatches,
+        stats_window: STATS_EPISODES,
+        ..PpoConfig::default()
+    }
 }
 
 fn obs_dims(spec: &EnvSpec, shape: &EnvShape) -> ObsDims {
@@ -629,6 +672,7 @@ fn write_onnx(vs: &nn::VarStore, c: &Checkpoint, path: &Path) -> Result<(), Erro
         seed: c.seed,
         envs: c.envs,
         wall_s: c.wall_s,
+        set: c.training_set.clone(),
     };
     let mut meta = super::export::metadata(&c.dims, c.env, training);
     meta.observation = c.observation;
@@ -754,7 +798,7 @@ fn check_sizes(c: &Checkpoint) -> Result<(), (&'static str, String)> {
     if !p.d_model.is_multiple_of(p.heads) {
         return Err(("policy.heads", format!("{} heads do not divide d_model {}", p.heads, p.d_model)));
     }
-    if let FrameEncoder::Patches { patch } = p.encoder
+    if let Some(patch) = p.encoder.patch()
         && (patch == 0 || patch > c.dims.rows || patch > c.dims.cols)
     {
         return Err((

@@ -54,6 +54,10 @@ pub struct TrainingSummary {
     pub seed: u64,
     pub envs: usize,
     pub wall_s: f64,
+    /// The ranges of the training cells' robots, extents, cycles and areas (absent in
+    /// files written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub set: Option<super::training_set::TrainingSet>,
 }
 
 /// Everything the metadata properties of a policy file say.
@@ -296,6 +300,7 @@ mod tests {
                 seed: 3,
                 envs: 16,
                 wall_s: 12.5,
+                set: None,
             },
         }
     }

@@ -8,3 +8,4 @@ pub mod contract;
 pub mod graph;
 pub mod proto;
 pub mod runtime;
+pub mod training_set;

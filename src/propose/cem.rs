@@ -48,6 +48,10 @@ pub struct CemConfig {
     pub max_iterations: Option<usize>,
     /// The policy resolution the episodes run at.
     pub env: EnvConfig,
+    /// Action sequences to start from (a trained policy's rollouts): replayed at the
+    /// search's resolution before the first iteration, the best of them join the
+    /// archive, verified like the search's own finds. Empty: a cold start.
+    pub warm_start: Vec<Vec<Action>>,
 }
 
 impl Default for CemConfig {
@@ -61,6 +65,7 @@ impl Default for CemConfig {
             patience: 6,
             max_iterations: None,
             env: EnvConfig::default(),
+            warm_start: Vec::new(),
         }
     }
 }
@@ -102,6 +107,8 @@ pub struct SearchStats {
     /// cell's own resolution.
     pub first_accepted_s: Option<f64>,
     pub stopped: StopReason,
+    /// Action sequences the search started from (0: a cold start).
+    pub warm_start: usize,
 }
 
 /// The search's result: the best candidates (best first, distinct measures) and what
@@ -269,6 +276,20 @@ pub fn search(
     let mut dist = Distribution::initial(steps);
     let mut archive: Vec<(Candidate, Option<bool>)> = Vec::new();
     let (mut iterations, mut restarts, mut assessments) = (0usize, 0usize, 0u64);
+    if !config.warm_start.is_empty() {
+        let warm = replay(&mut envs, &config.warm_start);
+        assessments += warm.len() as u64;
+        let mut order: Vec<usize> = (0..warm.len()).collect();
+        order.sort_by(|&a, &b| warm[a].compare(&warm[b]).then(a.cmp(&b)));
+        // Into the archive only: the distribution stays the broad one. Fitted to the
+        // replays (smoothed 0.7), the search settled near the policy's answers and
+        // ended dearer than a cold start on 4 of 10 generated cells, cheaper on 1
+        // (docs/proposing.md); this way the search draws what a cold one draws and the
+        // policy's answers compete with its finds.
+        for &i in order.iter().take(elites) {
+            archive_insert(&mut archive, &warm[i]);
+        }
+    }
     let (mut first_success_s, mut first_accepted_s) = (None, None);
     // Best return of the current run (since the last restart), and iterations since it improved.
     let mut run_best = None;
@@ -346,6 +367,28 @@ pub fn search(
             first_success_s,
             first_accepted_s,
             stopped,
+            warm_start: config.warm_start.len(),
         },
     }
+}
+
+/// Each action sequence run from a reset environment (actions past a sequence's end
+/// are END), in parallel over `envs`: the same episodes whatever the thread count.
+fn replay(envs: &mut VecEnv, sequences: &[Vec<Action>]) -> Vec<Candidate> {
+    let mut out = Vec::with_capacity(sequences.len());
+    for chunk in sequences.chunks(envs.envs.len().max(1)) {
+        let done: Vec<Candidate> = envs
+            .envs
+            .par_iter_mut()
+            .zip(chunk.par_iter())
+            .map(|(env, actions)| {
+                let episode = Episode::run(env, |_, k| {
+                    actions.get(k).copied().unwrap_or(Action { kind: ActionType::End, p: [0.0; 3] })
+                });
+                Candidate::of_episode(episode, env)
+            })
+            .collect();
+        out.extend(done);
+    }
+    out
 }

@@ -36,12 +36,13 @@ use serde::Serialize;
 use crate::cell::Cell;
 use crate::convergence::{Assessed, FrameCount, Verdict, converged};
 use crate::cost::{Cost, CostWeights};
-use crate::env::{EnvConfig, EnvSpec};
+use crate::env::{Action, EnvConfig, EnvSpec};
 use crate::error::{Error, InputError};
 use crate::measures::{Applied, DetectionBarrier, Measure, MeasureEntry, PhysicalBarrier, TcpZone};
 use crate::measures::{ZONE_MAX_HEIGHT_M, apply_measures, load_measures};
 use crate::onnx::contract::cell_digest;
 use crate::onnx::runtime::Policy;
+use crate::onnx::training_set::CellTraits;
 use crate::reasons::{MeasureReason, reasons};
 use crate::refine::{RefinedCheck, Refiner};
 use crate::report::{HazardEntry, Report, Summary};
@@ -91,6 +92,8 @@ pub struct ProposeOptions {
     /// Most sets each polish run judges: with a budget that does not run out first,
     /// the proposal is the same on every machine.
     pub polish_moves: usize,
+    /// With a search: the policy whose rollouts the search starts from.
+    pub warm_start: Option<PolicyConfig>,
 }
 
 impl ProposeOptions {
@@ -105,6 +108,7 @@ impl ProposeOptions {
             against: None,
             cost: None,
             polish_moves: MAX_POLISH_EVALUATIONS,
+            warm_start: None,
         }
     }
 }
@@ -170,6 +174,10 @@ pub struct SearchInfo {
     pub policy_success: bool,
     /// Candidates verified at the cell's own resolution, the proposed one included.
     pub verified: usize,
+    /// The policy file whose rollouts the search started from (`--model` with
+    /// `--search`), and the seconds those rollouts took before the search began.
+    pub warm_start_model: Option<String>,
+    pub warm_start_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -697,9 +705,9 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     let start = Instant::now();
     let deadline = start + options.budget;
     // The policy file first: a wrong one is named before the cell is assessed.
-    let policy = match &options.proposer {
-        Proposer::Policy(config) => Some(Policy::load(&config.model)?),
-        Proposer::Search(_) => None,
+    let policy = match (&options.proposer, &options.warm_start) {
+        (Proposer::Policy(config), _) | (Proposer::Search(_), Some(config)) => Some(Policy::load(&config.model)?),
+        (Proposer::Search(_), None) => None,
     };
     let assessed = AssessedCell::load_with_cost(path, options.cost.as_deref())?;
     // A file the user names must be right; one found beside the cell is costed when
@@ -724,10 +732,23 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     let mut judge = CellJudge::new(&assessed, refiner.frames(), assessed.cell.file.cost);
     let Proposed { spec, ranked, info: mut proposer } = match (policy, &options.proposer) {
         (Some(policy), Proposer::Policy(config)) => roll_out(&assessed, policy, config, path)?,
-        (_, Proposer::Search(config)) => {
+        (policy, Proposer::Search(config)) => {
             let mut config = config.clone();
             config.budget = options.budget.mul_f64(SEARCH_SHARE);
-            search(&assessed, &mut judge, &config, options.progress)?
+            let warm = match (policy, &options.warm_start) {
+                (Some(policy), Some(warm)) => Some(warm_start(&assessed, policy, warm)?),
+                _ => None,
+            };
+            if let Some(w) = &warm {
+                config.warm_start = w.sequences.clone();
+                config.budget = config.budget.saturating_sub(Duration::from_secs_f64(w.wall_s));
+            }
+            let mut proposed = search(&assessed, &mut judge, &config, options.progress)?;
+            if let (ProposerInfo::Search(info), Some(w)) = (&mut proposed.info, warm) {
+                info.warm_start_model = Some(w.model);
+                info.warm_start_s = w.wall_s;
+            }
+            proposed
         }
         (None, Proposer::Policy(_)) => unreachable!("the policy was loaded above"),
     };
@@ -851,6 +872,8 @@ fn search(
         reward: best.map(|c| c.episode_return).unwrap_or(0.0),
         policy_success: best.is_some_and(|c| c.success),
         verified,
+        warm_start_model: None,
+        warm_start_s: 0.0,
     };
     Ok(Proposed { spec, ranked: outcome.archive, info: ProposerInfo::Search(info) })
 }
@@ -870,6 +893,24 @@ pub fn policy_env(policy: &Policy, cell: &Cell) -> Result<Arc<EnvSpec>, Error> {
         ))),
         None => Ok(spec),
     }
+}
+
+/// A policy's rollouts as the search's starting point.
+struct WarmStart {
+    model: String,
+    sequences: Vec<Vec<Action>>,
+    wall_s: f64,
+}
+
+fn warm_start(assessed: &AssessedCell, mut policy: Policy, config: &PolicyConfig) -> Result<WarmStart, Error> {
+    let started = Instant::now();
+    let spec = policy_env(&policy, &assessed.cell)?;
+    let (candidates, _) = rollouts(&mut policy, &spec, config.samples, config.seed)?;
+    Ok(WarmStart {
+        model: crate::text::shown_path(&config.model),
+        sequences: candidates.into_iter().map(|c| c.actions).collect(),
+        wall_s: started.elapsed().as_secs_f64(),
+    })
 }
 
 /// The policy's rollouts, ranked (the deterministic one ahead on a tie).
@@ -892,9 +933,13 @@ fn roll_out(
             }
             None => "was not trained on this cell",
         };
+        // How far the cell lies from what the policy saw, where its file says.
+        let traits = CellTraits::of(&assessed.cell, &assessed.scene.robot.name);
+        let distance = m.training.set.as_ref().map_or(String::new(), |set| format!("; {}", set.describe(&traits)));
         format!(
-            "the policy {model_shown} {which}: its proposal may not be accepted. Train a policy on this cell with \
-             `riskrl train {}`, or propose by search with `--search cem`.",
+            "the policy {model_shown} {which}{distance}: its proposal may not be accepted. Polish and verification \
+             still run on this cell; to do better, train on it with `riskrl train {}`, or propose by search with \
+             `--search cem`.",
             crate::text::shown_path(path)
         )
     });
