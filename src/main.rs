@@ -404,19 +404,21 @@ impl ProposerArgs {
                 ),
             ));
         }
+        // The policy's rollouts, whether it proposes or starts a search.
+        let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
+        if samples > riskrl::propose::policy::MAX_SAMPLES {
+            return Err(usage_error(
+                "--samples",
+                format!("at most {} sampled rollouts; got {samples}", riskrl::propose::policy::MAX_SAMPLES),
+            ));
+        }
+        let policy = |model: PathBuf| PolicyConfig { model, samples, seed: self.seed };
         let proposer = if self.search.is_none() {
-            let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
-            if samples > riskrl::propose::policy::MAX_SAMPLES {
-                return Err(usage_error(
-                    "--samples",
-                    format!("at most {} sampled rollouts; got {samples}", riskrl::propose::policy::MAX_SAMPLES),
-                ));
-            }
             let model = match &self.model {
                 Some(m) => m.clone(),
                 None => default_model()?,
             };
-            Proposer::Policy(PolicyConfig { model, samples, seed: self.seed })
+            Proposer::Policy(policy(model))
         } else {
             Proposer::Search(riskrl::propose::cem::CemConfig { seed: self.seed, ..Default::default() })
         };
@@ -427,9 +429,8 @@ impl ProposerArgs {
         options.cost = self.cost.clone();
         options.polish_moves = self.polish_moves.unwrap_or(riskrl::propose::MAX_POLISH_EVALUATIONS);
         // A policy named beside a search seeds it with its rollouts.
-        if let (Some(_), Some(model)) = (self.search, &self.model) {
-            let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
-            options.warm_start = Some(PolicyConfig { model: model.clone(), samples, seed: self.seed });
+        if self.search.is_some() {
+            options.warm_start = self.model.clone().map(policy);
         }
         Ok(options)
     }

@@ -232,6 +232,11 @@ fn bad_usage_is_refused_in_one_line() {
             &["p.onnx"],
         ),
         (
+            "too many samples to start the search from",
+            [&["propose", &cell, "--model", &missing_model, "--samples", "65"][..], &cem].concat(),
+            &["--samples", "at most 64"],
+        ),
+        (
             "samples for a search",
             [&["propose", &cell, "--samples", "4"][..], &cem].concat(),
             &["--samples", "--budget"],

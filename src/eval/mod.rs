@@ -294,12 +294,7 @@ impl Plan {
     pub fn new(cells: &[CellEntry], options: &ProposeOptions, shard: Shard) -> Result<Plan, Error> {
         shard.fits(cells.len())?;
         // A policy that cannot read one of the cells is refused before the first proposal.
-        let policy = match (&options.proposer, &options.warm_start) {
-            (Proposer::Policy(config), _) | (Proposer::Search(_), Some(config)) => {
-                Some(crate::onnx::runtime::Policy::load(&config.model)?)
-            }
-            (Proposer::Search(_), None) => None,
-        };
+        let policy = options.policy().map(|config| crate::onnx::runtime::Policy::load(&config.model)).transpose()?;
         let mine: Vec<CellEntry> = cells.iter().filter(|c| shard.holds(c.index)).cloned().collect();
         for c in &mine {
             let cell = crate::cell::Cell::load(&c.path)?;

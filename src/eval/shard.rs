@@ -129,12 +129,14 @@ impl EvalRun {
     /// is the policy file's digest (policy proposer).
     pub fn new(options: &ProposeOptions, model_sha256: Option<String>, cells: &[CellEntry], shards: usize) -> EvalRun {
         let names: Vec<&str> = cells.iter().map(|c| c.entry.as_str()).collect();
-        let (proposer, model, samples, seed) = match (&options.proposer, &options.warm_start) {
-            (Proposer::Search(cem), None) => ("search cem", None, None, cem.seed),
-            // A warm search is another run than a cold one: its model is part of it.
-            (Proposer::Search(cem), Some(p)) => ("search cem", Some(shown_path(&p.model)), Some(p.samples), cem.seed),
-            (Proposer::Policy(p), _) => ("policy", Some(shown_path(&p.model)), Some(p.samples), p.seed),
+        let (proposer, seed) = match &options.proposer {
+            Proposer::Search(cem) => ("search cem", cem.seed),
+            Proposer::Policy(p) => ("policy", p.seed),
         };
+        // A search started from a policy is another run than a cold one: the policy is
+        // part of it.
+        let policy = options.policy();
+        let (model, samples) = (policy.map(|p| shown_path(&p.model)), policy.map(|p| p.samples));
         EvalRun {
             riskrl_version: env!("CARGO_PKG_VERSION").into(),
             proposer: proposer.into(),

@@ -63,7 +63,8 @@ impl RiskVecEnv {
     }
 
     /// The cell each environment's current episode runs on (indices into the set).
-    pub fn cells_now(&self) -> Vec<usize> {
+    #[cfg(test)]
+    fn cells_now(&self) -> Vec<usize> {
         self.inner.envs.iter().map(|e| self.specs.iter().position(|s| Arc::ptr_eq(s, e.spec())).unwrap_or(0)).collect()
     }
 

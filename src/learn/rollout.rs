@@ -14,6 +14,9 @@ pub struct Rollout {
     len: usize,
     floats: Vec<f32>,
     levels: Vec<u8>,
+    /// Per observation part, the 256 values a byte of a level part decodes to (none
+    /// for a float part): worked out once, looked up for every value stored or read.
+    level_tables: Vec<Option<[f32; 256]>>,
     type_masks: Vec<bool>,
     param_use: Vec<bool>,
     pub kinds: Vec<usize>,
@@ -47,7 +50,16 @@ impl Rollout {
             Encoding::Levels { .. } => (f, l + p.len),
         });
         let (k, p) = (shape.action_types, shape.params);
+        let level_tables = shape
+            .observation
+            .iter()
+            .map(|part| match part.encoding {
+                Encoding::Float => None,
+                Encoding::Levels { steps } => Some(level_table(steps)),
+            })
+            .collect();
         Rollout {
+            level_tables,
             floats: Vec::with_capacity(capacity * floats),
             levels: Vec::with_capacity(capacity * levels),
             type_masks: Vec::with_capacity(capacity * k),
@@ -97,14 +109,13 @@ impl Rollout {
     pub fn push_observation(&mut self, obs: &[f32], type_mask: &[bool], param_use: &[bool]) {
         assert!(self.len < self.capacity, "rollout full");
         let mut at = 0;
-        for part in &self.shape.observation {
+        for (part, table) in self.shape.observation.iter().zip(&self.level_tables) {
             let values = &obs[at..at + part.len];
-            match part.encoding {
-                Encoding::Float => self.floats.extend_from_slice(values),
-                Encoding::Levels { steps } => {
-                    let table = level_table(steps);
-                    self.levels.extend(values.iter().map(|&v| encode_level(v, steps, &table, part.name)))
+            match (part.encoding, table) {
+                (Encoding::Levels { steps }, Some(table)) => {
+                    self.levels.extend(values.iter().map(|&v| encode_level(v, steps, table, part.name)))
                 }
+                _ => self.floats.extend_from_slice(values),
             }
             at += part.len;
         }
@@ -134,16 +145,15 @@ impl Rollout {
         let mut obs = Vec::with_capacity(indices.len() * obs_len);
         for &i in indices {
             let (mut f, mut l) = (&self.floats[i * nf..(i + 1) * nf], &self.levels[i * nl..(i + 1) * nl]);
-            for part in &self.shape.observation {
-                match part.encoding {
-                    Encoding::Float => {
-                        obs.extend_from_slice(&f[..part.len]);
-                        f = &f[part.len..];
-                    }
-                    Encoding::Levels { steps } => {
-                        let table = level_table(steps);
+            for (part, table) in self.shape.observation.iter().zip(&self.level_tables) {
+                match table {
+                    Some(table) => {
                         obs.extend(l[..part.len].iter().map(|&b| table[b as usize]));
                         l = &l[part.len..];
+                    }
+                    None => {
+                        obs.extend_from_slice(&f[..part.len]);
+                        f = &f[part.len..];
                     }
                 }
             }
@@ -265,6 +275,8 @@ mod tests {
     #[test]
     fn negative_nan_and_too_large_values_are_refused() {
         let table = level_table(5);
+        // The top level, 255/5, is the last a byte holds.
+        assert_eq!(encode_level(255.0 / 5.0, 5, &table, "grids"), 255);
         for v in [-0.2f32, f32::NAN, 51.2, 1e9, 0.1] {
             let caught = std::panic::catch_unwind(|| encode_level(v, 5, &table, "grids"));
             assert!(caught.is_err(), "{v} was encoded");

@@ -190,6 +190,8 @@ pub struct Trainer {
     /// Training wall time of the runs before a resume, s.
     wall_before_s: f64,
     best_policy: Option<BestPolicy>,
+    /// The ranges of the training cells' features, for the checkpoint.
+    training_set: TrainingSet,
 }
 
 fn usage(option: &str, message: String) -> Error {
@@ -264,6 +266,9 @@ impl Trainer {
                 measures_path: options.out.join(format!("best-{stem}.measures.yaml")),
             });
         }
+        let traits: Vec<CellTraits> =
+            cells.iter().map(|c| CellTraits::of(&c.assessed.cell, &c.assessed.scene.robot.name)).collect();
+        let training_set = TrainingSet::of(&traits);
         let shape = RiskVecEnv::shape_of(cells[0].spec.observation_sizes());
         let dims = obs_dims(&cells[0].spec, &shape);
         let (policy, mut ppo_config, seed) = match &checkpoint {
@@ -320,6 +325,7 @@ impl Trainer {
             started: Instant::now(),
             wall_before_s,
             best_policy,
+            training_set,
         })
     }
 
@@ -501,13 +507,7 @@ impl Trainer {
             best_policy: self.best_policy.clone(),
             observation: Observation::CURRENT,
             rate_anchor: Some(self.ppo.rate_anchor),
-            training_set: Some(TrainingSet::of(
-                &self
-                    .cells
-                    .iter()
-                    .map(|c| CellTraits::of(&c.assessed.cell, &c.assessed.scene.robot.name))
-                    .collect::<Vec<_>>(),
-            )),
+            training_set: Some(self.training_set.clone()),
         }
     }
 

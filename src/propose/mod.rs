@@ -111,6 +111,14 @@ impl ProposeOptions {
             warm_start: None,
         }
     }
+
+    /// The policy file the run reads: the proposer's, or the one a search starts from.
+    pub fn policy(&self) -> Option<&PolicyConfig> {
+        match (&self.proposer, &self.warm_start) {
+            (Proposer::Policy(config), _) => Some(config),
+            (Proposer::Search(_), warm) => warm.as_ref(),
+        }
+    }
 }
 
 /// Most alternatives `--alternatives` may ask for: each is a polish run of its own.
@@ -705,10 +713,7 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     let start = Instant::now();
     let deadline = start + options.budget;
     // The policy file first: a wrong one is named before the cell is assessed.
-    let policy = match (&options.proposer, &options.warm_start) {
-        (Proposer::Policy(config), _) | (Proposer::Search(_), Some(config)) => Some(Policy::load(&config.model)?),
-        (Proposer::Search(_), None) => None,
-    };
+    let policy = options.policy().map(|config| Policy::load(&config.model)).transpose()?;
     let assessed = AssessedCell::load_with_cost(path, options.cost.as_deref())?;
     // A file the user names must be right; one found beside the cell is costed when
     // it can be read, and said otherwise.
@@ -735,12 +740,12 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
         (policy, Proposer::Search(config)) => {
             let mut config = config.clone();
             config.budget = options.budget.mul_f64(SEARCH_SHARE);
-            let warm = match (policy, &options.warm_start) {
+            let mut warm = match (policy, &options.warm_start) {
                 (Some(policy), Some(warm)) => Some(warm_start(&assessed, policy, warm)?),
                 _ => None,
             };
-            if let Some(w) = &warm {
-                config.warm_start = w.sequences.clone();
+            if let Some(w) = &mut warm {
+                config.warm_start = std::mem::take(&mut w.sequences);
                 config.budget = config.budget.saturating_sub(Duration::from_secs_f64(w.wall_s));
             }
             let mut proposed = search(&assessed, &mut judge, &config, options.progress)?;
