@@ -1,11 +1,12 @@
 //! Environment steps per second with random valid actions (completion steps included).
 //!
 //! `cargo run --release --example env_throughput -- CELL --threads T --seconds S [--envs E]`
-//! prints `steps_per_s=<x>` on its last line.
+//! prints `steps_per_s=<x>` on its last line. `--steps N` instead of `--seconds` runs a
+//! fixed number of steps (the same actions every run), for comparing two builds.
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use riskrl::cell::Cell;
 use riskrl::env::{Action, ActionType, EnvConfig, EnvSpec, Step, VecEnv};
@@ -14,13 +15,17 @@ use riskrl::rng::SplitMix64;
 fn main() {
     let mut args = std::env::args().skip(1);
     let mut cell: Option<PathBuf> = None;
-    let (mut threads, mut seconds, mut envs) = (1usize, 5.0f64, 0usize);
+    let (mut threads, mut seconds, mut envs, mut max_steps) = (1usize, 5.0f64, 0usize, u64::MAX);
     while let Some(a) = args.next() {
         let mut value = |name: &str| args.next().unwrap_or_else(|| panic!("{name} needs a value"));
         match a.as_str() {
             "--threads" => threads = value("--threads").parse().expect("--threads N"),
             "--seconds" => seconds = value("--seconds").parse().expect("--seconds S"),
             "--envs" => envs = value("--envs").parse().expect("--envs E"),
+            "--steps" => {
+                max_steps = value("--steps").parse().expect("--steps N");
+                seconds = f64::INFINITY;
+            }
             other => cell = Some(PathBuf::from(other)),
         }
     }
@@ -37,7 +42,7 @@ fn main() {
             vec![Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false }; envs];
         let (mut steps, mut episodes, mut successes) = (0u64, 0u64, 0u64);
         let start = Instant::now();
-        while start.elapsed() < Duration::from_secs_f64(seconds) {
+        while steps < max_steps && start.elapsed().as_secs_f64() < seconds {
             for (a, env) in actions.iter_mut().zip(&vec.envs) {
                 let mask = env.mask();
                 let valid: Vec<usize> = (0..5).filter(|&k| mask[k]).collect();

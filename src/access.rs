@@ -11,19 +11,21 @@
 //! grid, so a fence from wall to wall separates what lies behind it.
 
 use crate::cell::{Access, Grid};
-use crate::grids::{BitGrid, DistanceScratch, rasterize_segment_supercover, squared_distance_transform};
+use crate::grids::{BitGrid, RowBits, rasterize_segment_supercover};
 
 /// Tolerance on distances in cells, for values that are equal on paper.
 const TOL_CELLS: f64 = 1e-9;
 
-/// Reusable buffers for [`accessible_area`]: no allocation per call once warm.
+/// Reusable buffers for [`accessible_area`], all on the padded grid: no allocation
+/// per call once warm.
 #[derive(Debug, Default, Clone)]
 pub struct AccessScratch {
-    distance: Vec<f64>,
-    dt: DistanceScratch,
-    blocked: Option<BitGrid>,
-    centres: Option<BitGrid>,
-    reached: Option<BitGrid>,
+    blocked: RowBits,
+    centres: RowBits,
+    reached: RowBits,
+    /// The floor the reached centres' bodies cover.
+    covered: RowBits,
+    spread: RowBits,
     stack: Vec<usize>,
 }
 
@@ -59,22 +61,11 @@ impl Entry {
     pub fn segments_without_standing_room(&self, grid: &Grid, blocked: &BitGrid, clearance_m: f64) -> Vec<usize> {
         let mut scratch = AccessScratch::default();
         let pad = valid_centres(grid, blocked, clearance_m, &mut scratch);
-        let px = grid.nx + 2 * pad;
-        let Some(centres) = scratch.centres.as_ref() else { return Vec::new() };
+        let centres = &scratch.centres;
         (0..self.segments.len())
-            .filter(|&k| !self.segments[k].iter_set().any(|(x, y)| centres.get_index((y + pad) * px + x + pad)))
+            .filter(|&k| !self.segments[k].iter_set().any(|(x, y)| centres.get(x + pad, y + pad)))
             .collect()
     }
-}
-
-/// A scratch grid of the given size, cleared.
-fn cleared(slot: &mut Option<BitGrid>, nx: usize, ny: usize) -> &mut BitGrid {
-    let g = slot.get_or_insert_with(|| BitGrid::new(nx, ny));
-    if g.nx != nx || g.ny != ny {
-        *g = BitGrid::new(nx, ny);
-    }
-    g.clear();
-    g
 }
 
 /// Computes HAA into `out` for the `blocked` cells.
@@ -95,13 +86,14 @@ pub fn accessible_area(
     let r_cells = clearance_m / grid.cell_m;
     let pad = valid_centres(grid, blocked, clearance_m, scratch);
     let (px, py) = (nx + 2 * pad, ny + 2 * pad);
-    let Some(centres) = scratch.centres.as_ref() else { return };
+    let centres = &scratch.centres;
     // With entry segments nobody walks round outside the grid: the fill stays on it.
     let (lo_x, hi_x, lo_y, hi_y) = if entry.border { (0, px, 0, py) } else { (pad, pad + nx, pad, pad + ny) };
     // Flood fill over valid centres from the entry cells.
-    let reached = cleared(&mut scratch.reached, px, py);
+    let reached = &mut scratch.reached;
+    reached.reset(px, py);
     scratch.stack.clear();
-    let seed = |x: usize, y: usize, reached: &mut BitGrid, stack: &mut Vec<usize>| {
+    let seed = |x: usize, y: usize, reached: &mut RowBits, stack: &mut Vec<usize>| {
         if centres.get(x, y) && !reached.get(x, y) {
             reached.set(x, y);
             stack.push(y * px + x);
@@ -134,12 +126,14 @@ pub fn accessible_area(
             }
         }
     }
-    // Dilate the reached centres back by the clearance: the floor their bodies cover.
-    squared_distance_transform(reached, &mut scratch.distance, &mut scratch.dt);
+    // Dilate the reached centres back by the clearance: the floor their bodies cover,
+    // cells whose centre lies within the clearance of a reached centre.
+    let cover = |d2: usize| d2 as f64 <= r_cells * r_cells + TOL_CELLS;
+    reached.dilate_disc(r_cells.ceil() as usize + 1, &cover, &mut scratch.spread, &mut scratch.covered);
     out.clear();
     for iy in 0..ny {
         for ix in 0..nx {
-            if !blocked.get(ix, iy) && scratch.distance[(iy + pad) * px + ix + pad] <= r_cells * r_cells + TOL_CELLS {
+            if !blocked.get(ix, iy) && scratch.covered.get(ix + pad, iy + pad) {
                 out.set(ix, iy);
             }
         }
@@ -154,19 +148,17 @@ fn valid_centres(grid: &Grid, blocked: &BitGrid, clearance_m: f64, scratch: &mut
     let r_cells = clearance_m / grid.cell_m;
     let pad = r_cells.ceil() as usize + 1;
     let (px, py) = (nx + 2 * pad, ny + 2 * pad);
-    let padded = cleared(&mut scratch.blocked, px, py);
+    let padded = &mut scratch.blocked;
+    padded.reset(px, py);
     for (x, y) in blocked.iter_set() {
         padded.set(x + pad, y + pad);
     }
-    // Centre-to-centre distance minus half a cell is the distance to the cell's edge.
-    squared_distance_transform(padded, &mut scratch.distance, &mut scratch.dt);
-    let centres = cleared(&mut scratch.centres, px, py);
+    // Centre-to-centre distance minus half a cell is the distance to the cell's edge:
+    // a centre is invalid when a blocked cell's centre lies nearer than clearance + ½.
     let need = r_cells + 0.5;
-    for i in 0..px * py {
-        if !padded.get_index(i) && scratch.distance[i] >= need * need - TOL_CELLS {
-            centres.set(i % px, i / px);
-        }
-    }
+    let too_near = |d2: usize| (d2 as f64) < need * need - TOL_CELLS;
+    padded.dilate_disc(need.ceil() as usize + 1, &too_near, &mut scratch.spread, &mut scratch.centres);
+    scratch.centres.invert();
     pad
 }
 

@@ -8,7 +8,8 @@
 //! Clamping between two robot links is not modelled.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d_f64::query::Ray;
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::query::{PointQuery, Ray};
 use parry3d_f64::shape::{Cuboid, Cylinder, SharedShape, TriMesh};
 
 use crate::cell::{Component, ComponentShape};
@@ -20,12 +21,28 @@ pub struct FixedSurface {
     pub name: String,
     pose: Isometry3<f64>,
     shape: SharedShape,
+    /// The solid's bounding box, for skipping it without a ray cast.
+    aabb: Aabb,
+}
+
+impl FixedSurface {
+    fn new(name: String, pose: Isometry3<f64>, shape: SharedShape) -> FixedSurface {
+        let aabb = shape.compute_aabb(&pose);
+        FixedSurface { name, pose, shape, aabb }
+    }
 }
 
 /// The fixed surfaces of a cell, for ray casts.
 #[derive(Default, Clone)]
 pub struct FixedSurfaces {
     pub surfaces: Vec<FixedSurface>,
+}
+
+impl std::fmt::Debug for FixedSurfaces {
+    /// The names: the shapes are parry's and say little printed.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.surfaces.iter().map(|s| &s.name)).finish()
+    }
 }
 
 /// The nearest fixed surface ahead of a point.
@@ -67,7 +84,7 @@ impl FixedSurfaces {
             }
             ComponentShape::Prism { polygon, height_m } => (Isometry3::identity(), prism_mesh(polygon, 0.0, *height_m)),
         };
-        self.surfaces.push(FixedSurface { name: c.name.clone(), pose, shape });
+        self.surfaces.push(FixedSurface::new(c.name.clone(), pose, shape));
     }
 
     /// A wall of `height_m` and `thickness_m` along a floor polyline (a fence).
@@ -84,11 +101,7 @@ impl FixedSurfaces {
             let pose =
                 Isometry3::from_parts(Translation3::from(centre), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
             let half = Vector3::new(len / 2.0, thickness_m / 2.0, height_m / 2.0);
-            self.surfaces.push(FixedSurface {
-                name: name.to_string(),
-                pose,
-                shape: SharedShape::new(Cuboid::new(half)),
-            });
+            self.surfaces.push(FixedSurface::new(name.to_string(), pose, SharedShape::new(Cuboid::new(half))));
         }
     }
 
@@ -107,6 +120,10 @@ impl FixedSurfaces {
         let ray = Ray::new(*origin, *direction);
         let mut best: Option<SurfaceHit> = None;
         for (i, s) in self.surfaces.iter().enumerate().skip(first) {
+            // A solid farther than `max_m` from the origin cannot be hit within it.
+            if s.aabb.distance_to_local_point(origin, true) > max_m {
+                continue;
+            }
             if let Some(toi) = s.shape.cast_ray(&s.pose, &ray, max_m, false)
                 && best.is_none_or(|b| toi < b.distance_m)
             {

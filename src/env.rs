@@ -239,7 +239,7 @@ pub struct EnvSpec {
     /// The observation encoding: [`Observation::CURRENT`] unless a policy of an
     /// older one reads it.
     pub observation: Observation,
-    baseline_applied: Applied,
+    baseline_applied: Arc<Applied>,
     mhaa: BitGrid,
 }
 
@@ -289,7 +289,7 @@ impl EnvSpec {
             model,
             config,
             baseline,
-            baseline_applied,
+            baseline_applied: Arc::new(baseline_applied),
             mhaa,
         })
     }
@@ -374,7 +374,8 @@ pub struct Env {
     open: Option<Open>,
     /// Executed action tokens, one per step.
     tokens: Vec<[f32; ACTION_TOKEN]>,
-    applied: Applied,
+    /// Shared with the spec's baseline until a measure is accepted: a reset copies nothing.
+    applied: Arc<Applied>,
     figures: Figures,
     /// Cells of the accepted fences (PBO).
     fence_cells: BitGrid,
@@ -616,7 +617,7 @@ impl Env {
             Measure::TcpZone(_) => {}
         }
         self.measures = trial;
-        self.applied = applied;
+        self.applied = Arc::new(applied);
         self.figures = figures;
     }
 

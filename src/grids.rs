@@ -4,11 +4,24 @@ use crate::cell::{Component, ComponentShape, Grid};
 use crate::geometry::{FloorPoint, point_in_polygon};
 
 /// One bit per floor cell, row-major (`iy * nx + ix`).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, PartialEq, Eq)]
 pub struct BitGrid {
     pub nx: usize,
     pub ny: usize,
     words: Vec<u64>,
+}
+
+impl Clone for BitGrid {
+    fn clone(&self) -> BitGrid {
+        BitGrid { nx: self.nx, ny: self.ny, words: self.words.clone() }
+    }
+
+    /// Reuses the words' memory: the evaluations refill the same grids many times.
+    fn clone_from(&mut self, source: &BitGrid) {
+        self.nx = source.nx;
+        self.ny = source.ny;
+        self.words.clone_from(&source.words);
+    }
 }
 
 impl BitGrid {
@@ -209,131 +222,184 @@ mod tests {
     }
 }
 
-/// Squared Euclidean distance transform, in cells², of the set cells of `seeds`:
-/// for every cell the squared distance between its centre and the nearest seed cell's
-/// centre (`f64::INFINITY` when there is no seed). Two 1-D passes of the lower
-/// envelope of parabolas (Felzenszwalb & Huttenlocher 2012), O(cells).
-pub fn squared_distance_transform(seeds: &BitGrid, out: &mut Vec<f64>, scratch: &mut DistanceScratch) {
-    let (nx, ny) = (seeds.nx, seeds.ny);
-    out.clear();
-    out.resize(nx * ny, f64::INFINITY);
-    for i in 0..nx * ny {
-        if seeds.get_index(i) {
-            out[i] = 0.0;
-        }
-    }
-    scratch.ensure(nx.max(ny));
-    for x in 0..nx {
-        for y in 0..ny {
-            scratch.f[y] = out[y * nx + x];
-        }
-        scratch.transform(ny);
-        for y in 0..ny {
-            out[y * nx + x] = scratch.d[y];
-        }
-    }
-    for y in 0..ny {
-        scratch.f[..nx].copy_from_slice(&out[y * nx..(y + 1) * nx]);
-        scratch.transform(nx);
-        out[y * nx..(y + 1) * nx].copy_from_slice(&scratch.d[..nx]);
-    }
+/// Bits of a grid with every row starting on a word of its own, so that a row moves
+/// along x by word shifts: what dilating by a disc needs. Rows are `row_words` words,
+/// bit `x % 64` of word `x / 64`; bits past `nx` stay clear.
+#[derive(Debug, Default)]
+pub struct RowBits {
+    pub nx: usize,
+    pub ny: usize,
+    row_words: usize,
+    words: Vec<u64>,
 }
 
-/// Work buffers of the distance transform, reused across calls.
-#[derive(Debug, Default, Clone)]
-pub struct DistanceScratch {
-    f: Vec<f64>,
-    d: Vec<f64>,
-    v: Vec<usize>,
-    z: Vec<f64>,
-}
-
-impl DistanceScratch {
-    fn ensure(&mut self, n: usize) {
-        if self.f.len() < n {
-            self.f.resize(n, 0.0);
-            self.d.resize(n, 0.0);
-            self.v.resize(n, 0);
-            self.z.resize(n + 1, 0.0);
-        }
+impl RowBits {
+    /// Makes this an `nx` × `ny` grid with no cell set, keeping its memory.
+    pub fn reset(&mut self, nx: usize, ny: usize) {
+        self.nx = nx;
+        self.ny = ny;
+        self.row_words = nx.div_ceil(64);
+        self.words.clear();
+        self.words.resize(self.row_words * ny, 0);
     }
 
-    /// 1-D squared distance transform of `f[..n]` into `d[..n]`.
-    fn transform(&mut self, n: usize) {
-        let (f, d, v, z) = (&self.f, &mut self.d, &mut self.v, &mut self.z);
-        let mut k = 0usize;
-        let mut any = false;
-        for q in 0..n {
-            if f[q].is_finite() {
-                if !any {
-                    v[0] = q;
-                    z[0] = f64::NEG_INFINITY;
-                    z[1] = f64::INFINITY;
-                    any = true;
-                    continue;
-                }
-                loop {
-                    let p = v[k];
-                    let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
-                    if s <= z[k] && k > 0 {
-                        k -= 1;
-                        continue;
-                    }
-                    if s <= z[k] {
-                        // k == 0 and the new parabola dominates everywhere to the left.
-                        v[0] = q;
-                        z[0] = f64::NEG_INFINITY;
-                        z[1] = f64::INFINITY;
-                        break;
-                    }
-                    k += 1;
-                    v[k] = q;
-                    z[k] = s;
-                    z[k + 1] = f64::INFINITY;
-                    break;
-                }
-            }
-        }
-        if !any {
-            d[..n].fill(f64::INFINITY);
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> bool {
+        self.words[y * self.row_words + (x >> 6)] >> (x & 63) & 1 == 1
+    }
+
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize) {
+        self.words[y * self.row_words + (x >> 6)] |= 1 << (x & 63);
+    }
+
+    fn row(&self, y: usize) -> &[u64] {
+        &self.words[y * self.row_words..(y + 1) * self.row_words]
+    }
+
+    /// Clears the bits past `nx` in every row's last word.
+    fn clear_tails(&mut self) {
+        let used = self.nx % 64;
+        if used == 0 {
             return;
         }
-        let mut k = 0usize;
-        for q in 0..n {
-            while z[k + 1] < q as f64 {
-                k += 1;
+        let mask = (1u64 << used) - 1;
+        for y in 0..self.ny {
+            self.words[(y + 1) * self.row_words - 1] &= mask;
+        }
+    }
+
+    /// Sets the cells that are clear and clears those that are set.
+    pub fn invert(&mut self) {
+        for w in &mut self.words {
+            *w = !*w;
+        }
+        self.clear_tails();
+    }
+
+    /// `out` = every cell with a set cell of `self` at an offset (dx, dy) for which
+    /// `within(dx² + dy²)`: the dilation by a disc. `within` holds up to some distance
+    /// and not beyond it, and never beyond `max_offset` cells along an axis. The set
+    /// cells of each row are spread along x one half-width at a time (into `spread`),
+    /// and each output row takes the spread rows at the heights whose half-width that
+    /// is: O(max_offset × cells / 64) word operations, and exact.
+    pub fn dilate_disc(
+        &self,
+        max_offset: usize,
+        within: &dyn Fn(usize) -> bool,
+        spread: &mut RowBits,
+        out: &mut RowBits,
+    ) {
+        out.reset(self.nx, self.ny);
+        spread.clone_from(self);
+        // The disc's half-width at each |dy| (None: the disc does not reach that row).
+        let half_width: Vec<Option<usize>> =
+            (0..=max_offset).map(|dy| (0..=max_offset).take_while(|&dx| within(dx * dx + dy * dy)).last()).collect();
+        let Some(widest) = half_width.iter().flatten().copied().max() else { return };
+        let (n, rw) = (self.ny, self.row_words);
+        for w in 0..=widest {
+            if w > 0 {
+                for y in 0..n {
+                    let dst = &mut spread.words[y * rw..(y + 1) * rw];
+                    or_shifted(dst, self.row(y), w, true);
+                    or_shifted(dst, self.row(y), w, false);
+                }
             }
-            let p = v[k];
-            let dq = q as f64 - p as f64;
-            d[q] = dq * dq + f[p];
+            for (dy, _) in half_width.iter().enumerate().filter(|(_, h)| **h == Some(w)) {
+                for y in 0..n {
+                    let sources = if dy == 0 { [Some(y), None] } else { [y.checked_sub(dy), Some(y + dy)] };
+                    for ys in sources.into_iter().flatten().filter(|&ys| ys < n) {
+                        for k in 0..rw {
+                            out.words[y * rw + k] |= spread.words[ys * rw + k];
+                        }
+                    }
+                }
+            }
+        }
+        out.clear_tails();
+    }
+}
+
+impl Clone for RowBits {
+    fn clone(&self) -> RowBits {
+        RowBits { nx: self.nx, ny: self.ny, row_words: self.row_words, words: self.words.clone() }
+    }
+
+    /// Reuses the words' memory.
+    fn clone_from(&mut self, source: &RowBits) {
+        self.nx = source.nx;
+        self.ny = source.ny;
+        self.row_words = source.row_words;
+        self.words.clone_from(&source.words);
+    }
+}
+
+/// `dst |= src` moved by `s` bits towards higher x (`up`) or lower x, across words.
+fn or_shifted(dst: &mut [u64], src: &[u64], s: usize, up: bool) {
+    let (q, r) = (s / 64, s % 64);
+    let n = src.len();
+    if q >= n {
+        return;
+    }
+    if up {
+        for k in q..n {
+            let carry = if r > 0 && k > q { src[k - q - 1] >> (64 - r) } else { 0 };
+            dst[k] |= (src[k - q] << r) | carry;
+        }
+    } else {
+        for k in 0..n - q {
+            let carry = if r > 0 && k + q + 1 < n { src[k + q + 1] << (64 - r) } else { 0 };
+            dst[k] |= (src[k + q] >> r) | carry;
         }
     }
 }
 
 #[cfg(test)]
-mod distance_tests {
+mod dilation_tests {
     use super::*;
 
+    /// Disc dilations against the definition, cell by cell: grids one word and three
+    /// words wide (seeds on the word boundaries), discs from a point to 8 cells across.
     #[test]
-    fn distance_transform_matches_brute_force() {
-        let mut g = BitGrid::new(13, 9);
-        for (x, y) in [(0, 0), (7, 3), (12, 8), (5, 7)] {
-            g.set(x, y);
-        }
-        let mut out = Vec::new();
-        squared_distance_transform(&g, &mut out, &mut DistanceScratch::default());
-        for y in 0..9 {
-            for x in 0..13 {
-                let want = g
-                    .iter_set()
-                    .map(|(sx, sy)| (sx as f64 - x as f64).powi(2) + (sy as f64 - y as f64).powi(2))
-                    .fold(f64::INFINITY, f64::min);
-                assert_eq!(out[y * 13 + x], want, "({x},{y})");
+    fn disc_dilation_matches_brute_force() {
+        for (nx, ny, seeds) in [
+            (13usize, 9usize, vec![(0usize, 0usize), (7, 3), (12, 8), (5, 7)]),
+            (150, 7, vec![(0, 0), (63, 3), (64, 3), (127, 6), (128, 1), (149, 2), (100, 0)]),
+        ] {
+            let mut g = RowBits::default();
+            g.reset(nx, ny);
+            for &(x, y) in &seeds {
+                g.set(x, y);
+            }
+            for r2 in [0.0f64, 2.0, 2.25, 6.25, 20.0, 70.0] {
+                let within = |d2: usize| (d2 as f64) <= r2;
+                let (mut spread, mut out) = (RowBits::default(), RowBits::default());
+                g.dilate_disc(9, &within, &mut spread, &mut out);
+                let mut set = 0;
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let expect = seeds.iter().any(|&(sx, sy)| {
+                            let (dx, dy) = (sx.abs_diff(x), sy.abs_diff(y));
+                            (dx * dx + dy * dy) as f64 <= r2
+                        });
+                        assert_eq!(out.get(x, y), expect, "{nx} × {ny}, r² {r2}, ({x}, {y})");
+                        set += expect as usize;
+                    }
+                }
+                // Nothing set past the grid's edge.
+                assert_eq!(out.words.iter().map(|w| w.count_ones() as usize).sum::<usize>(), set);
             }
         }
-        let empty = BitGrid::new(4, 4);
-        squared_distance_transform(&empty, &mut out, &mut DistanceScratch::default());
-        assert!(out.iter().all(|d| d.is_infinite()));
+    }
+
+    #[test]
+    fn inverting_leaves_the_row_tails_clear() {
+        let mut g = RowBits::default();
+        g.reset(70, 3);
+        g.set(69, 2);
+        g.invert();
+        assert!(!g.get(69, 2) && g.get(0, 0) && g.get(68, 2));
+        assert_eq!(g.words.iter().map(|w| w.count_ones() as usize).sum::<usize>(), 70 * 3 - 1);
     }
 }
 

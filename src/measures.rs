@@ -301,18 +301,15 @@ struct SweepCache {
 const SWEEP_CACHE_ENTRIES: usize = 4096;
 
 impl SweepCache {
-    fn get(&mut self, scene: &Scene, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> (BitGrid, f64) {
+    fn get(&mut self, scene: &Scene, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> &(BitGrid, f64) {
         if self.entries.len() >= SWEEP_CACHE_ENTRIES {
             self.entries.clear();
         }
-        self.entries
-            .entry((t, speed_ratio.to_bits()))
-            .or_insert_with(|| {
-                let mut g = BitGrid::for_grid(&scene.grid);
-                let stop = scene.stopping_footprint(t, speed_ratio, scratch, &mut g).0;
-                (g, stop)
-            })
-            .clone()
+        self.entries.entry((t, speed_ratio.to_bits())).or_insert_with(|| {
+            let mut g = BitGrid::for_grid(&scene.grid);
+            let stop = scene.stopping_footprint(t, speed_ratio, scratch, &mut g).0;
+            (g, stop)
+        })
     }
 }
 
@@ -390,7 +387,7 @@ pub fn apply_measures_cached(
 ) -> Applied {
     let grid = &scene.grid;
     let n = scene.frames();
-    let mut fixed = Conditions::baseline(cell, scene);
+    let mut fixed = Conditions::of_model(scene, model);
     let devices = &cell.file.measures;
     let mut walls = scene.wc.clone();
     let mut barrier_hits = Vec::new();
@@ -419,17 +416,16 @@ pub fn apply_measures_cached(
         zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_holds(scene, z, t)).collect()).collect();
     let mut ratios = vec![1.0; zones.len()];
     let min_ratio = devices.tcp_zone.min_speed_ratio;
-    // The stopping footprint at a lower speed matters to the risk only through the
-    // light curtains' distances; the search skips it when there are none.
-    let curtains_present = measures.iter().any(|m| matches!(m, Measure::DetectionBarrier(_)));
-    let evaluate = |ratios: &[f64], footprints: bool, sweeps: &mut SweepCache| -> (Conditions, Vec<CurtainStatus>) {
-        let mut sr = vec![1.0; n];
+    // Every try of the search refills the same conditions, which end as the result's.
+    let mut conditions = fixed;
+    let evaluate = |ratios: &[f64], footprints: Footprints, sweeps: &mut SweepCache, cond: &mut Conditions| {
+        cond.speed_ratio.fill(1.0);
         for (z, frames) in holds.iter().enumerate() {
             for &t in frames {
-                sr[t] = f64::min(sr[t], ratios[z]);
+                cond.speed_ratio[t] = f64::min(cond.speed_ratio[t], ratios[z]);
             }
         }
-        conditions_at(cell, scene, measures, &fixed, &walls, sr, footprints, sweeps)
+        conditions_at(cell, scene, measures, &walls, footprints, sweeps, cond)
     };
     // Each zone's ratio is the largest step of a fixed ladder on [min, 1] at which its
     // frames are acceptable: unique for a monotone risk, so a search that starts from
@@ -456,8 +452,8 @@ pub fn apply_measures_cached(
             let mut trial = ratios.clone();
             let mut ok = |k: usize| {
                 trial[z] = ratio_of(k);
-                let (cond, _) = evaluate(&trial, curtains_present, &mut cache.sweeps);
-                frames_acceptable(scene, model, &cond, &holds[z], &mut cache.floor)
+                evaluate(&trial, Footprints::WhereCurtainsJudge, &mut cache.sweeps, &mut conditions);
+                frames_acceptable(scene, model, &conditions, &holds[z], &mut cache.floor)
             };
             let (k, possible) = largest_acceptable_step(steps[z], &mut ok);
             steps[z] = k;
@@ -469,7 +465,7 @@ pub fn apply_measures_cached(
             break;
         }
     }
-    let (conditions, curtains) = evaluate(&ratios, true, &mut cache.sweeps);
+    let curtains = evaluate(&ratios, Footprints::All, &mut cache.sweeps, &mut conditions);
     let assessment = assess_cached(scene, model, &conditions, &mut cache.floor);
     let zone_status = zones
         .iter()
@@ -545,39 +541,69 @@ fn frames_acceptable(
     frames_at_or_below(scene, model, cond, frames, model.acceptable, cache)
 }
 
-/// The conditions for speed ratios `sr`: stop times and (with `footprints`) stopping
-/// footprints at that speed, detection barriers judged frame by frame.
-#[allow(clippy::too_many_arguments)]
+/// Which stopping footprints [`conditions_at`] works out at the slowed speeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Footprints {
+    /// Only at the frames a light curtain is judged at (those of its window and their
+    /// neighbours), the only place the risk depends on them: a zone search's tries.
+    WhereCurtainsJudge,
+    /// At every frame, for the result (the observation and the report show them).
+    All,
+}
+
+/// Fills `cond` for the speed ratios it holds: stop times and stopping footprints at
+/// that speed (as `footprints` says), detection barriers judged frame by frame. The
+/// surfaces are left as they are (the fences' do not depend on speed). Reuses the
+/// grids' memory, as the zone search fills the same conditions at every try.
 fn conditions_at(
     cell: &Cell,
     scene: &Scene,
     measures: &[Measure],
-    fixed: &Conditions,
     walls: &BitGrid,
-    sr: Vec<f64>,
-    footprints: bool,
+    footprints: Footprints,
     sweeps: &mut SweepCache,
-) -> (Conditions, Vec<CurtainStatus>) {
+    cond: &mut Conditions,
+) -> Vec<CurtainStatus> {
     let grid = &scene.grid;
     let n = scene.frames();
-    let mut stop_time_s = scene.stop_time_s.clone();
-    // The footprints at a lower speed only where curtains are judged against them.
-    let mut sro = footprints.then(|| scene.sro().to_vec());
+    cond.stop_time_s.clone_from(&scene.stop_time_s);
+    let curtains: Vec<&DetectionBarrier> =
+        measures.iter().filter_map(|m| if let Measure::DetectionBarrier(b) = m { Some(b) } else { None }).collect();
+    let mut judged = vec![footprints == Footprints::All; n];
+    for b in &curtains {
+        for t in (0..n).filter(|&t| in_window(Some(b.active_s), scene.times_s[t])) {
+            judged[t] = true;
+            scene.neighbour_frames(t).for_each(|u| judged[u] = true);
+        }
+    }
+    if judged.iter().any(|&j| j) {
+        let sro = cond.sro.get_or_insert_with(Vec::new);
+        sro.truncate(n);
+        for (mine, full) in sro.iter_mut().zip(scene.sro()) {
+            mine.clone_from(full);
+        }
+        sro.extend(scene.sro()[sro.len()..].iter().cloned());
+    } else {
+        cond.sro = None;
+    }
     let mut scratch = SweepScratch::new(scene);
     for t in 0..n {
-        if sr[t] < 1.0 {
-            match sro.as_mut() {
-                Some(sro) => {
-                    let (g, stop) = sweeps.get(scene, t, sr[t], &mut scratch);
-                    stop_time_s[t] = stop;
-                    sro[t] = g;
+        let sr = cond.speed_ratio[t];
+        if sr < 1.0 {
+            match cond.sro.as_mut() {
+                Some(sro) if judged[t] => {
+                    let (g, stop) = sweeps.get(scene, t, sr, &mut scratch);
+                    cond.stop_time_s[t] = *stop;
+                    sro[t].clone_from(g);
                 }
-                None => stop_time_s[t] = scene.stop_time(t, sr[t], &mut scratch),
+                _ => cond.stop_time_s[t] = scene.stop_time(t, sr, &mut scratch),
             }
         }
     }
-    let mut blocked = vec![walls.clone(); n];
-    let mut reach_obstacles = vec![BitGrid::for_grid(grid); n];
+    for (blocked, obstacles) in cond.blocked.iter_mut().zip(cond.reach_obstacles.iter_mut()) {
+        blocked.clone_from(walls);
+        obstacles.clear();
+    }
     let mut curtains = Vec::new();
     for (i, m) in measures.iter().enumerate() {
         let Measure::DetectionBarrier(b) = m else { continue };
@@ -586,28 +612,19 @@ fn conditions_at(
             rasterize_segment_supercover(grid, w[0], w[1], &mut cells);
         }
         let active: Vec<usize> = (0..n).filter(|&t| in_window(Some(b.active_s), scene.times_s[t])).collect();
-        let distance_m = footprint_distances(scene, &b.points, &active, sro.as_deref().unwrap_or(scene.sro()));
+        let distance_m = footprint_distances(scene, &b.points, &active, cond.sro.as_deref().unwrap_or(scene.sro()));
         let mut frames = Vec::new();
         for &t in &active {
-            let frame = curtain_frame(cell, scene, t, &stop_time_s, &distance_m);
+            let frame = curtain_frame(cell, scene, t, &cond.stop_time_s, &distance_m);
             if frame.effective {
-                blocked[t].union_with(&cells);
-                reach_obstacles[t].union_with(&cells);
+                cond.blocked[t].union_with(&cells);
+                cond.reach_obstacles[t].union_with(&cells);
             }
             frames.push(frame);
         }
         curtains.push(CurtainStatus { measure: i, frames });
     }
-    let conditions = Conditions {
-        blocked,
-        speed_ratio: sr,
-        stop_time_s,
-        sro,
-        surfaces: fixed.surfaces.clone(),
-        reach_obstacles,
-        surfaces_key: fixed.surfaces_key,
-    };
-    (conditions, curtains)
+    curtains
 }
 
 /// Distance from a curtain's polyline to each frame's stopping footprint (m), at the

@@ -147,9 +147,10 @@ pub struct RiskModel {
     pub clearance_m: f64,
     /// What the report should tell about the cell's areas (e.g. one nobody can reach).
     pub warnings: Vec<String>,
-    /// Which disc each region uses.
-    region_disc: [usize; 12],
     discs: Vec<ReachDisc>,
+    /// What each (area, region) pair needs at every contact, by `area * 12 + region
+    /// index`: looked up once rather than worked out for every point and frame.
+    pairs: Vec<PairModel>,
     /// Padding of the disc-count grids, cells: the largest reach.
     pad: usize,
     /// Nearest component ahead of each moving point, `[t * points + n]`, looking along
@@ -157,7 +158,9 @@ pub struct RiskModel {
     /// components never move, so every evaluation (measures only slow the robot and add
     /// surfaces after the components) can start from these.
     component_hits: Vec<Option<SurfaceHit>>,
-    /// Components come first among the conditions' surfaces.
+    /// The components as fixed surfaces, built once: they come first among the
+    /// conditions' surfaces.
+    components: FixedSurfaces,
     component_count: usize,
     /// The largest ISO 13854 gap of the body model, m: how far ahead rays look.
     max_gap_m: f64,
@@ -165,6 +168,25 @@ pub struct RiskModel {
     /// grid, and which (area, region) pairs have it in their height band. Measures only
     /// slow the robot and change the floor, so each evaluation starts from this table.
     points: PointTable,
+}
+
+/// One (area, body region) pair of the model.
+#[derive(Debug, Clone)]
+struct PairModel {
+    area: usize,
+    region: BodyRegion,
+    /// The reach disc of the region, and its number of cells.
+    disc: usize,
+    disc_cells: f64,
+    /// The region's ISO 13854 crushing gap, m.
+    gap_m: f64,
+    /// Thighs and lower legs can be pressed against the floor.
+    floor_clamps: bool,
+    /// No contact is permitted (skull, face).
+    head: bool,
+    /// The area's exposure factor.
+    exposure: u8,
+    aware: bool,
 }
 
 /// Per (frame, point), `[t * points + n]`: see [`RiskModel`].
@@ -334,6 +356,27 @@ impl RiskModel {
         }
         let discs: Vec<ReachDisc> = reaches.iter().map(|&r| ReachDisc::new(r, grid.cell_m)).collect();
         let pad = discs.iter().map(|d| d.radius).max().unwrap_or(0);
+        let pairs = areas
+            .iter()
+            .enumerate()
+            .flat_map(|(f, area)| {
+                let (body, discs) = (&body, &discs);
+                BodyRegion::ALL.into_iter().map(move |region| {
+                    let disc = region_disc[region.index()];
+                    PairModel {
+                        area: f,
+                        region,
+                        disc,
+                        disc_cells: discs[disc].cells as f64,
+                        gap_m: body.get(region).crushing_gap_m(),
+                        floor_clamps: matches!(region, BodyRegion::Thigh | BodyRegion::LowerLeg),
+                        head: !region.contact_permitted(),
+                        exposure: exposure_factor(area.exposure),
+                        aware: area.aware,
+                    }
+                })
+            })
+            .collect();
         let points = PointTable::new(scene, &areas, &body, pad);
         let components = FixedSurfaces::from_components(&cell.components);
         let max_gap = BodyRegion::ALL.iter().map(|r| body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
@@ -350,7 +393,7 @@ impl RiskModel {
                 let travel = stopping_travel_m(scene, speed, scene.stop_time_s[t]);
                 let other = scene.point_vel_other[i];
                 let other_dir = (other.norm() >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
-                surfaces_ahead(&components, 0, &scene.point_pos[i], v / speed, other_dir, max_gap + travel).0
+                surface_ahead(&components, 0, &scene.point_pos[i], v / speed, other_dir, max_gap + travel)
             })
             .collect();
         Ok(RiskModel {
@@ -365,10 +408,11 @@ impl RiskModel {
             entry,
             clearance_m: f.humans.clearance_m,
             warnings,
-            region_disc,
             discs,
+            pairs,
             pad,
             component_hits,
+            components,
             component_count: cell.components.len(),
             max_gap_m: max_gap,
             points,
@@ -432,14 +476,23 @@ impl Conditions {
     }
 
     pub fn baseline(cell: &Cell, scene: &Scene) -> Conditions {
+        Conditions::with_surfaces(scene, FixedSurfaces::from_components(&cell.components))
+    }
+
+    /// [`Conditions::baseline`] with the model's components, built when the model was.
+    pub fn of_model(scene: &Scene, model: &RiskModel) -> Conditions {
+        Conditions::with_surfaces(scene, model.components.clone())
+    }
+
+    fn with_surfaces(scene: &Scene, surfaces: FixedSurfaces) -> Conditions {
         let n = scene.frames();
         Conditions {
             blocked: vec![scene.wc.clone(); n],
             speed_ratio: vec![1.0; n],
             stop_time_s: scene.stop_time_s.clone(),
             sro: None,
-            surfaces: FixedSurfaces::from_components(&cell.components),
-            reach_obstacles: vec![BitGrid::for_grid(&cell.grid); n],
+            surfaces,
+            reach_obstacles: vec![BitGrid::for_grid(&scene.grid); n],
             surfaces_key: 0,
         }
     }
@@ -604,9 +657,14 @@ struct FrameResult {
 struct DiscCounts {
     /// Region of each grid cell (`u16::MAX` on a barrier cell); empty without barriers.
     region_of: Vec<u16>,
-    /// `per_region[k][d][py * padded_nx + px]`; the last entry counts the whole mask
-    /// (points on a barrier cell or outside the grid).
-    per_region: Vec<Vec<Vec<u32>>>,
+    /// Counts of region k, disc d, padded cell i at `(k * discs + d) * padded_cells + i`
+    /// (one flat table: a point's lookup is one load); the last region counts the
+    /// whole mask (points on a barrier cell or outside the grid).
+    counts: Vec<u32>,
+    discs: usize,
+    padded_cells: usize,
+    /// Index of the last region, the whole mask.
+    whole: usize,
 }
 
 impl DiscCounts {
@@ -620,15 +678,16 @@ impl DiscCounts {
         let (nx, ny) = (grid.nx, grid.ny);
         let region_of = if obstacles.count() == 0 { Vec::new() } else { label_regions(obstacles) };
         let regions = region_of.iter().filter(|&&r| r != u16::MAX).map(|&r| r as usize + 1).max().unwrap_or(0);
-        let mut per_region = Vec::with_capacity(regions + 1);
-        for k in 0..=regions {
+        let padded_cells = (nx + 2 * model.pad) * (ny + 2 * model.pad);
+        let mut counts = vec![0u32; (regions + 1) * model.discs.len() * padded_cells];
+        for (k, block) in counts.chunks_mut(model.discs.len() * padded_cells).enumerate() {
             // k == regions: the whole mask.
             let in_mask = |ix: usize, iy: usize| {
                 haa.get(ix, iy) && area.get(ix, iy) && (k == regions || region_of[iy * nx + ix] as usize == k)
             };
-            per_region.push(disc_counts(model, nx, ny, &in_mask));
+            disc_counts(model, nx, ny, &in_mask, block);
         }
-        DiscCounts { region_of, per_region }
+        DiscCounts { region_of, counts, discs: model.discs.len(), padded_cells, whole: regions }
     }
 
     /// The counts for `haa`, from these counts for `old_haa` (same area, no reach
@@ -642,7 +701,8 @@ impl DiscCounts {
         old_haa: &BitGrid,
         haa: &BitGrid,
     ) -> DiscCounts {
-        let mut per_disc = self.per_region[0].clone();
+        let whole = self.whole * self.discs * self.padded_cells;
+        let mut per_disc = self.counts[whole..].to_vec();
         let (nx, pad) = (grid.nx, model.pad);
         let px_n = nx + 2 * pad;
         let query = &model.points.query_cells;
@@ -656,7 +716,7 @@ impl DiscCounts {
                 // around it (discs are symmetric), found row by row in the sorted list.
                 for (d, disc) in model.discs.iter().enumerate() {
                     let r = disc.radius;
-                    let counts = &mut per_disc[d];
+                    let counts = &mut per_disc[d * self.padded_cells..(d + 1) * self.padded_cells];
                     for (k, &w) in disc.half_widths.iter().enumerate() {
                         // Padded coordinates keep every index of the disc in range.
                         let y = iy + pad + k - r;
@@ -670,13 +730,19 @@ impl DiscCounts {
                 }
             }
         }
-        DiscCounts { region_of: Vec::new(), per_region: vec![per_disc] }
+        DiscCounts {
+            region_of: Vec::new(),
+            counts: per_disc,
+            discs: self.discs,
+            padded_cells: self.padded_cells,
+            whole: 0,
+        }
     }
 
     /// Mask cells within disc `d` of padded cell `padded_index`, seen from grid cell
     /// `cell` (`None` outside the grid).
     fn count(&self, d: usize, padded_index: usize, cell: Option<usize>) -> u32 {
-        let whole = self.per_region.len() - 1;
+        let whole = self.whole;
         let k = match (self.region_of.is_empty(), cell) {
             (true, _) | (false, None) => whole,
             (false, Some(c)) => match self.region_of[c] {
@@ -684,12 +750,13 @@ impl DiscCounts {
                 r => r as usize,
             },
         };
-        self.per_region[k][d][padded_index]
+        self.counts[(k * self.discs + d) * self.padded_cells + padded_index]
     }
 }
 
-/// Disc counts of the cells where `in_mask` holds, for every reach disc of the model.
-fn disc_counts(model: &RiskModel, nx: usize, ny: usize, in_mask: &dyn Fn(usize, usize) -> bool) -> Vec<Vec<u32>> {
+/// Disc counts of the cells where `in_mask` holds, for every reach disc of the model,
+/// into `out` (disc after disc, each over the padded grid).
+fn disc_counts(model: &RiskModel, nx: usize, ny: usize, in_mask: &dyn Fn(usize, usize) -> bool, out: &mut [u32]) {
     let pad = model.pad;
     let (px_n, py_n) = (nx + 2 * pad, ny + 2 * pad);
     // prefix[y * (px_n + 1) + x] = number of mask cells in padded row y before column x.
@@ -701,30 +768,24 @@ fn disc_counts(model: &RiskModel, nx: usize, ny: usize, in_mask: &dyn Fn(usize, 
         }
     }
     // Counts only where robot points look them up; elsewhere they stay 0, unread.
-    model
-        .discs
-        .iter()
-        .map(|disc| {
-            let mut counts = vec![0u32; px_n * py_n];
-            let r = disc.radius as i64;
-            for &q in &model.points.query_cells {
-                let (x, y) = ((q as usize % px_n) as i64, (q as usize / px_n) as i64);
-                let mut sum = 0;
-                for (k, &w) in disc.half_widths.iter().enumerate() {
-                    let yy = y + k as i64 - r;
-                    if yy < 0 || yy >= py_n as i64 {
-                        continue;
-                    }
-                    let row = &prefix[yy as usize * (px_n + 1)..(yy as usize + 1) * (px_n + 1)];
-                    let x0 = (x - w as i64).max(0) as usize;
-                    let x1 = ((x + w as i64 + 1) as usize).min(px_n);
-                    sum += row[x1] - row[x0];
+    for (disc, counts) in model.discs.iter().zip(out.chunks_mut(px_n * py_n)) {
+        let r = disc.radius as i64;
+        for &q in &model.points.query_cells {
+            let (x, y) = ((q as usize % px_n) as i64, (q as usize / px_n) as i64);
+            let mut sum = 0;
+            for (k, &w) in disc.half_widths.iter().enumerate() {
+                let yy = y + k as i64 - r;
+                if yy < 0 || yy >= py_n as i64 {
+                    continue;
                 }
-                counts[q as usize] = sum;
+                let row = &prefix[yy as usize * (px_n + 1)..(yy as usize + 1) * (px_n + 1)];
+                let x0 = (x - w as i64).max(0) as usize;
+                let x1 = ((x + w as i64 + 1) as usize).min(px_n);
+                sum += row[x1] - row[x0];
             }
-            counts
-        })
-        .collect()
+            counts[q as usize] = sum;
+        }
+    }
 }
 
 /// 8-connected regions of the cells that are not obstacles; obstacle cells get
@@ -781,6 +842,11 @@ pub struct FloorCache {
     /// that slows some frames or changes nothing of the floor leaves the others as
     /// they were.
     frames: std::collections::HashMap<(usize, u64, u64, u64), std::sync::Arc<FrameResult>>,
+    /// What [`frames_at_or_below`] found of a frame, by (frame, floor state, surfaces,
+    /// level): a zone's search tries one frame at many speeds.
+    bounds: std::collections::HashMap<(usize, u64, u64, u8), SpeedBounds>,
+    /// The accessible-area buffers, reused by every floor state computed.
+    access: AccessScratch,
     /// Evaluate frames one after another on the calling thread: for callers that
     /// already run many evaluations in parallel (the vectorised environment), where
     /// splitting each one again only costs.
@@ -803,6 +869,61 @@ impl FloorCache {
 
 /// Frame results a cache keeps before it starts afresh.
 const FRAME_MEMO_ENTRIES: usize = 256;
+
+/// Speed bounds a cache keeps before it starts afresh.
+const BOUNDS_MEMO_ENTRIES: usize = 4096;
+
+/// The speed ratio and stop time of a frame, the two things of a speed limit a frame's
+/// risk depends on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FrameSpeed {
+    ratio: f64,
+    stop_time_s: f64,
+}
+
+impl FrameSpeed {
+    fn at(cond: &Conditions, t: usize) -> FrameSpeed {
+        FrameSpeed { ratio: cond.speed_ratio[t], stop_time_s: cond.stop_time_s[t] }
+    }
+
+    /// Neither faster nor stopping later than `other`.
+    fn within(&self, other: &FrameSpeed) -> bool {
+        self.ratio <= other.ratio && self.stop_time_s <= other.stop_time_s
+    }
+}
+
+/// What is known of one frame on one floor: the fastest speed found acceptable and
+/// the slowest found not. Risk never falls as a point moves faster or stops later
+/// (the speed, the travel to a stop, the contact and its severity all grow with
+/// them), so anything within an acceptable speed is acceptable and anything beyond
+/// an unacceptable one is not: the same monotony the zone search relies on.
+#[derive(Debug, Clone, Copy, Default)]
+struct SpeedBounds {
+    acceptable: Option<FrameSpeed>,
+    unacceptable: Option<FrameSpeed>,
+}
+
+impl SpeedBounds {
+    fn decides(&self, speed: &FrameSpeed) -> Option<bool> {
+        if self.acceptable.is_some_and(|a| speed.within(&a)) {
+            Some(true)
+        } else if self.unacceptable.is_some_and(|u| u.within(speed)) {
+            Some(false)
+        } else {
+            None
+        }
+    }
+
+    fn learn(&mut self, speed: FrameSpeed, acceptable: bool) {
+        if acceptable {
+            if self.acceptable.is_none_or(|a| speed.ratio > a.ratio) {
+                self.acceptable = Some(speed);
+            }
+        } else if self.unacceptable.is_none_or(|u| speed.ratio < u.ratio) {
+            self.unacceptable = Some(speed);
+        }
+    }
+}
 
 /// Floor states a cache keeps; the oldest is dropped first.
 const FLOOR_CACHE_ENTRIES: usize = 16;
@@ -834,7 +955,7 @@ impl FloorCache {
             return e.clone();
         }
         let mut haa = BitGrid::for_grid(grid);
-        accessible_area(grid, blocked, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut haa);
+        accessible_area(grid, blocked, model.clearance_m, &model.entry, &mut self.access, &mut haa);
         // Without reach obstacles, start from the cached floor closest to this one.
         let base = (obstacles.count() == 0)
             .then(|| {
@@ -904,11 +1025,44 @@ pub fn frames_at_or_below(
     cache: &mut FloorCache,
 ) -> bool {
     let prepared = Prepared::new(scene, model, cond, frames, cache);
+    let key = |t: usize| (t, prepared.state(t).id, cond.surfaces_key, level);
+    // The frames the bounds leave open, those known to fail at some speed first, the
+    // slowest such first: a search's failing tries then end at their first frame.
+    let mut open = Vec::with_capacity(frames.len());
+    for &t in frames {
+        let bounds = cache.bounds.get(&key(t)).copied().unwrap_or_default();
+        match bounds.decides(&FrameSpeed::at(cond, t)) {
+            Some(true) => {}
+            Some(false) => return false,
+            None => open.push((bounds.unacceptable.map_or(f64::INFINITY, |u| u.ratio), t)),
+        }
+    }
+    open.sort_by(|a, b| a.0.total_cmp(&b.0));
     let slots = slot_count(model, scene);
-    frames
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let found: Vec<Option<bool>> = open
         .par_iter()
         .with_min_len(cache.min_len())
-        .all(|&t| assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Above(level)).r_sum == 0)
+        .map(|&(_, t)| {
+            if failed.load(std::sync::atomic::Ordering::Relaxed) {
+                return None;
+            }
+            let ok = assess_frame(scene, model, cond, prepared.state(t), t, slots, FrameMode::Above(level)).r_sum == 0;
+            if !ok {
+                failed.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            Some(ok)
+        })
+        .collect();
+    if cache.bounds.len() + open.len() > BOUNDS_MEMO_ENTRIES {
+        cache.bounds.clear();
+    }
+    for (&(_, t), ok) in open.iter().zip(&found) {
+        if let Some(ok) = *ok {
+            cache.bounds.entry(key(t)).or_default().learn(FrameSpeed::at(cond, t), ok);
+        }
+    }
+    !failed.into_inner()
 }
 
 /// Runs the risk model of docs/risk-model.md on a scene under given conditions.
@@ -1092,27 +1246,26 @@ fn assess_frame(
         let mut ahead: Option<(Option<SurfaceHit>, Option<f64>)> = None;
         let mut po_max = [0.0f64; 12];
         for &code in pairs {
-            let (f, region) = (code as usize / 12, BodyRegion::ALL[code as usize % 12]);
-            let area = &model.areas[f];
-            if !area.active[t] {
+            let pair = &model.pairs[code as usize];
+            let (f, region) = (pair.area, pair.region);
+            if !model.areas[f].active[t] {
                 continue;
             }
             {
-                let limits = model.body.get(region);
-                let d = model.region_disc[region.index()];
-                let count = floor_state.counts[f].count(d, padded_index, in_grid);
+                let count = floor_state.counts[f].count(pair.disc, padded_index, in_grid);
                 if count == 0 {
                     continue;
                 }
-                let po = count as f64 / model.discs[d].cells as f64;
+                let po = count as f64 / pair.disc_cells;
                 let (hit, floor) = *ahead.get_or_insert_with(|| {
                     // Components from the model's table, the surfaces measures add by ray.
-                    let (extra, floor) =
-                        surfaces_ahead(&cond.surfaces, model.component_count, &p, dir, other_dir, max_gap + travel);
-                    let known = model.component_hits[t * np + n];
+                    let known = model.component_hits[i];
+                    let extra =
+                        surface_ahead(&cond.surfaces, model.component_count, &p, dir, other_dir, max_gap + travel);
+                    let floor = floor_distance_ahead(&p, dir, other_dir);
                     (nearer(known, extra), floor)
                 });
-                let gap = limits.crushing_gap_m();
+                let gap = pair.gap_m;
                 let cause = match (hit, floor) {
                     (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface {
                         surface: h.surface,
@@ -1120,22 +1273,20 @@ fn assess_frame(
                         gap_m: gap,
                         travel_m: travel,
                     },
-                    (_, Some(fd))
-                        if matches!(region, BodyRegion::Thigh | BodyRegion::LowerLeg) && fd <= gap + travel =>
-                    {
+                    (_, Some(fd)) if pair.floor_clamps && fd <= gap + travel => {
                         ContactCause::Floor { distance_m: fd, gap_m: gap, travel_m: travel }
                     }
                     _ => ContactCause::Free { gap_m: gap, travel_m: travel },
                 };
                 let contact = cause.contact();
-                let head = !region.contact_permitted();
+                let head = pair.head;
                 let speeds = &model.permissible[region.index()];
                 let permissible = if head { None } else { speeds.for_contact(contact) };
                 let rho = if head { None } else { speeds.speed_ratio(contact, speed) };
                 let se = severity(rho);
-                let fr = exposure_factor(area.exposure);
+                let fr = pair.exposure;
                 let pr = probability_factor(po);
-                let av = avoidance_factor(area.aware, speed, contact);
+                let av = avoidance_factor(pair.aware, speed, contact);
                 let over_limit = rho.is_none_or(|r| r > 1.0);
                 let level = rated_level(model, risk_level(&model.matrix, se, fr + pr + av), over_limit);
                 let c = Contact {
@@ -1206,28 +1357,36 @@ fn nearer(a: Option<SurfaceHit>, b: Option<SurfaceHit>) -> Option<SurfaceHit> {
     }
 }
 
-/// The nearest fixed surface (from index `first` on) and the floor ahead of a point,
-/// looking along its motion on both sides of the frame (the farther-moving side and,
-/// if it moves, the other).
-fn surfaces_ahead(
+/// The nearest fixed surface (from index `first` on) ahead of a point, looking along
+/// its motion on both sides of the frame (the farther-moving side and, if it moves,
+/// the other).
+fn surface_ahead(
     surfaces: &FixedSurfaces,
     first: usize,
     p: &nalgebra::Point3<f64>,
     dir: nalgebra::Vector3<f64>,
     other_dir: Option<nalgebra::Vector3<f64>>,
     max_m: f64,
-) -> (Option<SurfaceHit>, Option<f64>) {
-    let nearest = |a: Option<f64>, b: Option<f64>| match (a, b) {
+) -> Option<SurfaceHit> {
+    let hit = surfaces.nearest_ahead(first, p, &dir, max_m);
+    match other_dir {
+        Some(d) => nearer(hit, surfaces.nearest_ahead(first, p, &d, max_m)),
+        None => hit,
+    }
+}
+
+/// How far ahead of a point the floor is along its motion, on both sides of the frame
+/// as in [`surface_ahead`]; `None` when it moves up or level.
+fn floor_distance_ahead(
+    p: &nalgebra::Point3<f64>,
+    dir: nalgebra::Vector3<f64>,
+    other_dir: Option<nalgebra::Vector3<f64>>,
+) -> Option<f64> {
+    let floor = floor_ahead(p, &dir);
+    match (floor, other_dir.and_then(|d| floor_ahead(p, &d))) {
         (Some(x), Some(y)) => Some(x.min(y)),
         (x, y) => x.or(y),
-    };
-    let mut hit = surfaces.nearest_ahead(first, p, &dir, max_m);
-    let mut floor = floor_ahead(p, &dir);
-    if let Some(d) = other_dir {
-        hit = nearer(hit, surfaces.nearest_ahead(first, p, &d, max_m));
-        floor = nearest(floor, floor_ahead(p, &d));
     }
-    (hit, floor)
 }
 
 /// The cycle time CT = Σ_t Δt / SR_t, s. For an open path the end frames count half
@@ -1414,7 +1573,70 @@ mod disc_count_tests {
             let before = DiscCounts::new(grid, &model, &old_haa, &area.cells, &none);
             let recount = DiscCounts::new(grid, &model, &haa, &area.cells, &none);
             let updated = before.updated(grid, &model, &area.cells, &old_haa, &haa);
-            assert!(recount.per_region == updated.per_region, "area {}", area.name);
+            assert!(recount.counts == updated.counts, "area {}", area.name);
         }
+    }
+}
+
+#[cfg(test)]
+mod speed_bounds_tests {
+    use super::*;
+    use crate::cell::Cell;
+    use crate::scene::SweepScratch;
+
+    fn speed(ratio: f64, stop_time_s: f64) -> FrameSpeed {
+        FrameSpeed { ratio, stop_time_s }
+    }
+
+    #[test]
+    fn bounds_decide_only_what_the_speeds_tried_imply() {
+        let mut b = SpeedBounds::default();
+        assert_eq!(b.decides(&speed(0.5, 0.3)), None);
+        b.learn(speed(0.5, 0.3), true);
+        b.learn(speed(0.8, 0.4), false);
+        // Slower and stopping sooner than an acceptable speed: acceptable.
+        assert_eq!(b.decides(&speed(0.4, 0.3)), Some(true));
+        // Slower but stopping later: unknown.
+        assert_eq!(b.decides(&speed(0.4, 0.35)), None);
+        // Faster and stopping later than an unacceptable speed: unacceptable.
+        assert_eq!(b.decides(&speed(0.9, 0.45)), Some(false));
+        assert_eq!(b.decides(&speed(0.9, 0.35)), None);
+        assert_eq!(b.decides(&speed(0.6, 0.35)), None);
+        // A faster acceptable speed widens what is known; a slower one does not narrow it.
+        b.learn(speed(0.6, 0.35), true);
+        b.learn(speed(0.45, 0.3), true);
+        assert_eq!(b.decides(&speed(0.55, 0.33)), Some(true));
+    }
+
+    /// Frame by frame, at speeds up and down a ladder: a cache that remembers what it
+    /// found answers as a fresh evaluation does.
+    #[test]
+    fn remembered_bounds_answer_as_fresh_evaluations() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/workspace-sharing/cell.yaml");
+        let cell = Cell::load(&path).expect("example");
+        let scene = Scene::build(&cell).expect("scene");
+        let model = RiskModel::new(&cell, &scene).expect("model");
+        let mut scratch = SweepScratch::new(&scene);
+        let mut warm = FloorCache { sequential: true, ..FloorCache::default() };
+        let ratios = [1.0, 0.5, 0.75, 0.25, 0.6, 0.1, 0.9, 0.3, 0.55, 0.05, 1.0, 0.2];
+        let mut answers = Vec::new();
+        for t in 0..scene.frames() {
+            for &r in &ratios {
+                let mut cond = Conditions::baseline(&cell, &scene);
+                cond.speed_ratio[t] = r;
+                cond.stop_time_s[t] = scene.stop_time(t, r, &mut scratch);
+                let fresh =
+                    frames_at_or_below(&scene, &model, &cond, &[t], model.acceptable, &mut FloorCache::default());
+                assert_eq!(
+                    frames_at_or_below(&scene, &model, &cond, &[t], model.acceptable, &mut warm),
+                    fresh,
+                    "{t} {r}"
+                );
+                answers.push(fresh);
+            }
+        }
+        // Both answers occur, so that the bounds were used both ways.
+        assert!(answers.contains(&true) && answers.contains(&false));
+        assert!(!warm.bounds.is_empty());
     }
 }
