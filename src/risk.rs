@@ -148,6 +148,8 @@ pub struct RiskModel {
     /// What the report should tell about the cell's areas (e.g. one nobody can reach).
     pub warnings: Vec<String>,
     discs: Vec<ReachDisc>,
+    /// The disc of the longest reach, which holds all the others.
+    widest_disc: usize,
     /// What each (area, region) pair needs at every contact, by `area * 12 + region
     /// index`: looked up once rather than worked out for every point and frame.
     pairs: Vec<PairModel>,
@@ -408,6 +410,9 @@ impl RiskModel {
             entry,
             clearance_m: f.humans.clearance_m,
             warnings,
+            // Discs of longer reach hold those of shorter (row by row): the one with
+            // the most cells holds every other.
+            widest_disc: (0..discs.len()).max_by_key(|&d| discs[d].cells).unwrap_or(0),
             discs,
             pairs,
             pad,
@@ -1245,10 +1250,19 @@ fn assess_frame(
         let other_dir = (other.norm() * sr >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
         let mut ahead: Option<(Option<SurfaceHit>, Option<f64>)> = None;
         let mut po_max = [0.0f64; 12];
+        // A point's pairs come area by area: an area that is inactive, or of which no
+        // accessible cell lies within the widest disc (every other disc lies inside
+        // it), is passed over whole.
+        let (mut area_seen, mut area_open) = (usize::MAX, false);
         for &code in pairs {
             let pair = &model.pairs[code as usize];
             let (f, region) = (pair.area, pair.region);
-            if !model.areas[f].active[t] {
+            if f != area_seen {
+                area_seen = f;
+                area_open = model.areas[f].active[t]
+                    && floor_state.counts[f].count(model.widest_disc, padded_index, in_grid) > 0;
+            }
+            if !area_open {
                 continue;
             }
             {
@@ -1368,6 +1382,10 @@ fn surface_ahead(
     other_dir: Option<nalgebra::Vector3<f64>>,
     max_m: f64,
 ) -> Option<SurfaceHit> {
+    // Most evaluations add no surface to the components' (no fence).
+    if surfaces.surfaces.len() <= first {
+        return None;
+    }
     let hit = surfaces.nearest_ahead(first, p, &dir, max_m);
     match other_dir {
         Some(d) => nearer(hit, surfaces.nearest_ahead(first, p, &d, max_m)),
@@ -1479,6 +1497,27 @@ mod tests {
         assert_eq!(ReachDisc::new(0.15, 0.05).cells, 61);
         // Even a short reach touches the eight neighbours from the cell's corners.
         assert_eq!(ReachDisc::new(0.01, 0.05).cells, 9);
+    }
+
+    /// The assessment passes over an area at a point when the widest disc counts no
+    /// accessible cell there: that is right only if every shorter reach's disc lies
+    /// inside a longer one's, row by row.
+    #[test]
+    fn discs_of_longer_reach_hold_those_of_shorter() {
+        let reaches = [0.0, 0.05, 0.1, 0.24, 0.25, 0.26, 0.5, 0.62, 0.75, 1.0];
+        for cell_m in [0.05, 0.1, 0.13] {
+            for (i, &short) in reaches.iter().enumerate() {
+                for &long in &reaches[i..] {
+                    let (a, b) = (ReachDisc::new(short, cell_m), ReachDisc::new(long, cell_m));
+                    assert!(a.radius <= b.radius && a.cells <= b.cells, "{short} {long} {cell_m}");
+                    for (k, &w) in a.half_widths.iter().enumerate() {
+                        let dy = k as i64 - a.radius as i64;
+                        let row = (dy + b.radius as i64) as usize;
+                        assert!(w <= b.half_widths[row], "{short} {long} {cell_m} dy {dy}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
