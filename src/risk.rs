@@ -389,7 +389,8 @@ impl RiskModel {
                 let t = i / np;
                 let v = scene.point_vel[i];
                 let speed = v.norm();
-                if speed < MIN_HAZARD_SPEED_MPS {
+                // Only points with (area, region) pairs are ever assessed.
+                if speed < MIN_HAZARD_SPEED_MPS || points.pair_start[i + 1] == points.pair_start[i] {
                     return None;
                 }
                 let travel = stopping_travel_m(scene, speed, scene.stop_time_s[t]);
