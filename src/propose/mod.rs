@@ -1216,20 +1216,30 @@ fn last_accepted(len: usize, ok: &mut dyn FnMut(usize) -> bool) -> usize {
 
 /// The last of `len` sets in a chain that `ok` accepts, `None` when not even the
 /// first is. Each check is a refined check (several assessments at finer sampling),
-/// so the search steps back from the end by 1, 2, 4, … sets: a refusal mostly comes
-/// from polish's last, tightest moves, and a handful of checks finds a set that holds.
+/// so the search steps back from the end by 1, 2, 4, … sets (a refusal mostly comes
+/// from polish's last, tightest moves), then bisects between the first set that holds
+/// and the refused one after it: a long chain is not walked back further than its
+/// refusals go, at a handful more checks.
 fn last_refined(len: usize, ok: &mut dyn FnMut(usize) -> bool) -> Option<usize> {
     let (mut i, mut step) = (len - 1, 1);
+    let mut refused = None;
     loop {
         if ok(i) {
-            return Some(i);
+            break;
         }
         if i == 0 {
             return None;
         }
+        refused = Some(i);
         i = i.saturating_sub(step);
         step *= 2;
     }
+    let (mut lo, mut hi) = (i, refused.unwrap_or(i));
+    while hi > lo + 1 {
+        let mid = (lo + hi) / 2;
+        if ok(mid) { lo = mid } else { hi = mid }
+    }
+    Some(lo)
 }
 
 /// The results no other result dominates (no part higher, one lower), one per set of
@@ -1308,7 +1318,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_last_accepted_set_is_found_by_bisection_and_the_last_refined_by_stepping_back() {
+    fn the_last_accepted_set_is_found_by_bisection_and_the_last_refined_by_stepping_back_then_bisection() {
         // Sets 0..=6 accepted, 7..=19 refused.
         let mut asked = Vec::new();
         let found = last_accepted(20, &mut |i| {
@@ -1322,8 +1332,11 @@ mod tests {
             asked.push(i);
             i <= 6
         });
-        // 19, 18, 16, 12, 4: the first that holds.
-        assert_eq!((found, asked), (Some(4), vec![19, 18, 16, 12, 4]));
+        // 19, 18, 16, 12, 4: the first that holds; then between 4 and 12: 8, 6, 7.
+        assert_eq!((found, asked), (Some(6), vec![19, 18, 16, 12, 4, 8, 6, 7]));
+        // A long chain whose early sets hold: stepping back alone would land on the start.
+        let found = last_refined(69, &mut |i| i <= 3);
+        assert_eq!(found, Some(3));
         assert_eq!(last_refined(5, &mut |_| false), None, "not even the start holds");
         assert_eq!(last_refined(1, &mut |_| true), Some(0));
     }
