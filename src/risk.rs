@@ -1587,17 +1587,23 @@ mod tests {
     }
 }
 
+/// The workspace-sharing example, built, for the tests that need a real cell.
+#[cfg(test)]
+fn workspace_sharing() -> (Cell, Scene, RiskModel) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/workspace-sharing/cell.yaml");
+    let cell = Cell::load(&path).expect("example");
+    let scene = Scene::build(&cell).expect("scene");
+    let model = RiskModel::new(&cell, &scene).expect("model");
+    (cell, scene, model)
+}
+
 #[cfg(test)]
 mod disc_count_tests {
     use super::*;
-    use crate::cell::Cell;
 
     #[test]
     fn updated_counts_equal_a_recount() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/workspace-sharing/cell.yaml");
-        let cell = Cell::load(&path).expect("example");
-        let scene = Scene::build(&cell).expect("scene");
-        let model = RiskModel::new(&cell, &scene).expect("model");
+        let (_, scene, model) = workspace_sharing();
         let grid = &scene.grid;
         let mut old_haa = BitGrid::for_grid(grid);
         accessible_area(grid, &scene.wc, model.clearance_m, &model.entry, &mut AccessScratch::default(), &mut old_haa);
@@ -1621,7 +1627,6 @@ mod disc_count_tests {
 #[cfg(test)]
 mod speed_bounds_tests {
     use super::*;
-    use crate::cell::Cell;
     use crate::scene::SweepScratch;
 
     fn speed(ratio: f64, stop_time_s: f64) -> FrameSpeed {
@@ -1652,10 +1657,7 @@ mod speed_bounds_tests {
     /// found answers as a fresh evaluation does.
     #[test]
     fn remembered_bounds_answer_as_fresh_evaluations() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/workspace-sharing/cell.yaml");
-        let cell = Cell::load(&path).expect("example");
-        let scene = Scene::build(&cell).expect("scene");
-        let model = RiskModel::new(&cell, &scene).expect("model");
+        let (cell, scene, model) = workspace_sharing();
         let mut scratch = SweepScratch::new(&scene);
         let mut warm = FloorCache { sequential: true, ..FloorCache::default() };
         let ratios = [1.0, 0.5, 0.75, 0.25, 0.6, 0.1, 0.9, 0.3, 0.55, 0.05, 1.0, 0.2];
