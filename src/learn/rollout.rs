@@ -14,9 +14,6 @@ pub struct Rollout {
     len: usize,
     floats: Vec<f32>,
     levels: Vec<u8>,
-    /// Per observation part, the 256 values a byte of a level part decodes to (none
-    /// for a float part): worked out once, looked up for every value stored or read.
-    level_tables: Vec<Option<[f32; 256]>>,
     type_masks: Vec<bool>,
     param_use: Vec<bool>,
     pub kinds: Vec<usize>,
@@ -50,16 +47,7 @@ impl Rollout {
             Encoding::Levels { .. } => (f, l + p.len),
         });
         let (k, p) = (shape.action_types, shape.params);
-        let level_tables = shape
-            .observation
-            .iter()
-            .map(|part| match part.encoding {
-                Encoding::Float => None,
-                Encoding::Levels { steps } => Some(level_table(steps)),
-            })
-            .collect();
         Rollout {
-            level_tables,
             floats: Vec::with_capacity(capacity * floats),
             levels: Vec::with_capacity(capacity * levels),
             type_masks: Vec::with_capacity(capacity * k),
@@ -109,13 +97,11 @@ impl Rollout {
     pub fn push_observation(&mut self, obs: &[f32], type_mask: &[bool], param_use: &[bool]) {
         assert!(self.len < self.capacity, "rollout full");
         let mut at = 0;
-        for (part, table) in self.shape.observation.iter().zip(&self.level_tables) {
+        for part in &self.shape.observation {
             let values = &obs[at..at + part.len];
-            match (part.encoding, table) {
-                (Encoding::Levels { steps }, Some(table)) => {
-                    self.levels.extend(values.iter().map(|&v| encode_level(v, steps, table, part.name)))
-                }
-                _ => self.floats.extend_from_slice(values),
+            match part.encoding {
+                Encoding::Levels { steps } => encode_levels(values, steps, part.name, &mut self.levels),
+                Encoding::Float => self.floats.extend_from_slice(values),
             }
             at += part.len;
         }
@@ -145,13 +131,13 @@ impl Rollout {
         let mut obs = Vec::with_capacity(indices.len() * obs_len);
         for &i in indices {
             let (mut f, mut l) = (&self.floats[i * nf..(i + 1) * nf], &self.levels[i * nl..(i + 1) * nl]);
-            for (part, table) in self.shape.observation.iter().zip(&self.level_tables) {
-                match table {
-                    Some(table) => {
-                        obs.extend(l[..part.len].iter().map(|&b| table[b as usize]));
+            for part in &self.shape.observation {
+                match part.encoding {
+                    Encoding::Levels { steps } => {
+                        obs.extend(l[..part.len].iter().map(|&b| decode_level(b, steps)));
                         l = &l[part.len..];
                     }
-                    None => {
+                    Encoding::Float => {
                         obs.extend_from_slice(&f[..part.len]);
                         f = &f[part.len..];
                     }
@@ -180,21 +166,23 @@ fn decode_level(byte: u8, steps: u8) -> f32 {
     byte as f32 / steps as f32
 }
 
-/// The 256 values a byte decodes to: the same divisions as [`decode_level`], looked up
-/// (a rollout encodes and decodes millions of grid values per update).
-fn level_table(steps: u8) -> [f32; 256] {
-    std::array::from_fn(|b| decode_level(b as u8, steps))
-}
-
-fn encode_level(v: f32, steps: u8, table: &[f32; 256], part: &str) -> u8 {
-    // Rounds a non-negative value to the nearest level; a negative one or NaN lands on
-    // 0 and, like any value off the levels, fails the exact check.
-    let k = (v * steps as f32 + 0.5) as usize;
-    assert!(
-        k < 256 && table[k] == v,
-        "observation part {part} holds {v}, not a multiple of 1/{steps} in 0..=255/{steps}"
-    );
-    k as u8
+/// Appends the levels of `values` to `out`, a byte each: the nearest level, which must
+/// decode back to the value exactly. Two passes without a branch per value (the
+/// rounding, then the check), so that both run vectorised: a rollout encodes millions
+/// of grid values per update, and a per-value check was most of the collection's time.
+///
+/// # Panics
+/// If a value is not k / steps for a byte k (negative, NaN, past 255 / steps or off
+/// the levels), naming the observation part.
+fn encode_levels(values: &[f32], steps: u8, part: &str, out: &mut Vec<u8>) {
+    let start = out.len();
+    // `as u8` saturates: a negative value or NaN lands on 0, one past the top level on
+    // 255, and neither survives the exact check.
+    out.extend(values.iter().map(|&v| (v * steps as f32 + 0.5) as u8));
+    let exact = out[start..].iter().zip(values).fold(true, |ok, (&b, &v)| ok & (decode_level(b, steps) == v));
+    if !exact && let Some(v) = values.iter().zip(&out[start..]).find(|&(&v, &b)| decode_level(b, steps) != v) {
+        panic!("observation part {part} holds {}, not a multiple of 1/{steps} in 0..=255/{steps}", v.0);
+    }
 }
 
 /// Generalised advantage estimation (Schulman et al. 2016), over `steps × envs`
@@ -263,22 +251,26 @@ mod tests {
     }
 
     #[test]
-    fn every_level_of_the_risk_grid_round_trips() {
-        // The environment writes levels as `l as f32 / 5.0`.
-        let table = level_table(5);
-        for l in 0..=5u8 {
-            let v = l as f32 / 5.0;
-            assert_eq!(decode_level(encode_level(v, 5, &table, "R/5"), 5).to_bits(), v.to_bits());
+    fn every_level_round_trips() {
+        // The environment writes levels as `l as f32 / 5.0`; every byte's level comes back.
+        let values: Vec<f32> = (0..=255u8).map(|l| l as f32 / 5.0).collect();
+        let mut bytes = Vec::new();
+        encode_levels(&values, 5, "R/5", &mut bytes);
+        assert_eq!(bytes, (0..=255u8).collect::<Vec<_>>());
+        for (&b, v) in bytes.iter().zip(&values) {
+            assert_eq!(decode_level(b, 5).to_bits(), v.to_bits());
         }
     }
 
     #[test]
     fn negative_nan_and_too_large_values_are_refused() {
-        let table = level_table(5);
         // The top level, 255/5, is the last a byte holds.
-        assert_eq!(encode_level(255.0 / 5.0, 5, &table, "grids"), 255);
+        let mut bytes = Vec::new();
+        encode_levels(&[255.0 / 5.0], 5, "grids", &mut bytes);
+        assert_eq!(bytes, [255]);
         for v in [-0.2f32, f32::NAN, 51.2, 1e9, 0.1] {
-            let caught = std::panic::catch_unwind(|| encode_level(v, 5, &table, "grids"));
+            // Among good values, so that the check finds it wherever it lies.
+            let caught = std::panic::catch_unwind(|| encode_levels(&[0.2, v, 1.0], 5, "grids", &mut Vec::new()));
             assert!(caught.is_err(), "{v} was encoded");
         }
     }
