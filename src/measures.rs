@@ -567,14 +567,17 @@ fn conditions_at(
     let grid = &scene.grid;
     let n = scene.frames();
     cond.stop_time_s.clone_from(&scene.stop_time_s);
-    let curtains: Vec<&DetectionBarrier> =
-        measures.iter().filter_map(|m| if let Measure::DetectionBarrier(b) = m { Some(b) } else { None }).collect();
+    // Each curtain (its index among the measures) with the frames of its window.
+    let curtains: Vec<(usize, &DetectionBarrier, Vec<usize>)> = measures
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| if let Measure::DetectionBarrier(b) = m { Some((i, b)) } else { None })
+        .map(|(i, b)| (i, b, (0..n).filter(|&t| in_window(Some(b.active_s), scene.times_s[t])).collect()))
+        .collect();
     let mut judged = vec![footprints == Footprints::All; n];
-    for b in &curtains {
-        for t in (0..n).filter(|&t| in_window(Some(b.active_s), scene.times_s[t])) {
-            judged[t] = true;
-            scene.neighbour_frames(t).for_each(|u| judged[u] = true);
-        }
+    for &t in curtains.iter().flat_map(|(_, _, active)| active) {
+        judged[t] = true;
+        scene.neighbour_frames(t).for_each(|u| judged[u] = true);
     }
     if judged.iter().any(|&j| j) {
         let sro = cond.sro.get_or_insert_with(Vec::new);
@@ -604,14 +607,12 @@ fn conditions_at(
         blocked.clone_from(walls);
         obstacles.clear();
     }
-    let mut curtains = Vec::new();
-    for (i, m) in measures.iter().enumerate() {
-        let Measure::DetectionBarrier(b) = m else { continue };
+    let mut statuses = Vec::with_capacity(curtains.len());
+    for (i, b, active) in curtains {
         let mut cells = BitGrid::for_grid(grid);
         for w in b.points.windows(2) {
             rasterize_segment_supercover(grid, w[0], w[1], &mut cells);
         }
-        let active: Vec<usize> = (0..n).filter(|&t| in_window(Some(b.active_s), scene.times_s[t])).collect();
         let distance_m = footprint_distances(scene, &b.points, &active, cond.sro.as_deref().unwrap_or(scene.sro()));
         let mut frames = Vec::new();
         for &t in &active {
@@ -622,9 +623,9 @@ fn conditions_at(
             }
             frames.push(frame);
         }
-        curtains.push(CurtainStatus { measure: i, frames });
+        statuses.push(CurtainStatus { measure: i, frames });
     }
-    curtains
+    statuses
 }
 
 /// Distance from a curtain's polyline to each frame's stopping footprint (m), at the
