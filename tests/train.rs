@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use riskrl::env::EnvConfig;
 use riskrl::learn::policy::{FrameEncoder, ObsDims, PolicyConfig, RiskPolicy};
-use riskrl::learn::ppo::ActorCritic;
+use riskrl::learn::ppo::{ActorCritic, ObsBatch};
 use riskrl::learn::train::{TrainOptions, Trainer};
 use tch::{Device, Kind, Tensor, nn, nn::OptimizerConfig};
 
@@ -53,8 +53,7 @@ fn training_smoke_checkpoint_round_trip_and_resume() {
         }
     }
     let resumed = Trainer::new(tiny_options(out.clone(), 256, true)).unwrap();
-    let obs_len = RiskPolicy::obs_len_of(&resumed.ppo.net) as i64;
-    let obs = Tensor::rand([3, obs_len], (Kind::Float, Device::Cpu)).round();
+    let obs = random_batch(resumed.ppo.net.dims(), 3);
     let (a, b) = tch::no_grad(|| (first.ppo.net.forward(&obs), resumed.ppo.net.forward(&obs)));
     assert_eq!(f64::try_from((&a.logits - &b.logits).abs().max()).unwrap(), 0.0);
     assert_eq!(f64::try_from((&a.value - &b.value).abs().max()).unwrap(), 0.0);
@@ -123,6 +122,14 @@ fn a_cell_that_does_not_load_is_refused_before_training() {
 
 /// The shipped examples at the default policy resolution: 16 frames of 8 channels on
 /// 32 × 32, TCP rows for 2 zones, 16 actions.
+/// `rows` observations of 0s and 1s in the layout `dims`.
+fn random_batch(dims: &ObsDims, rows: usize) -> ObsBatch {
+    let values =
+        Vec::<f32>::try_from(Tensor::rand([(rows * dims.obs_len()) as i64], (Kind::Float, Device::Cpu)).round())
+            .unwrap();
+    ObsBatch::from_rows(&dims.env_shape(), &values, Device::Cpu)
+}
+
 fn example_dims() -> ObsDims {
     ObsDims {
         frames: 16,
@@ -149,7 +156,7 @@ fn policy_samples_per_second() {
         let vs = nn::VarStore::new(Device::Cpu);
         let net = RiskPolicy::new(&vs.root(), dims, PolicyConfig { encoder, ..Default::default() });
         let mut opt = nn::Adam::default().eps(1e-5).build(&vs, 1e-4).unwrap();
-        let obs = Tensor::rand([128, dims.obs_len() as i64], (Kind::Float, Device::Cpu)).round();
+        let obs = random_batch(&dims, 128);
         let step = |opt: &mut nn::Optimizer| {
             let h = net.forward(&obs);
             let loss = h.logits.square().mean(Kind::Float)

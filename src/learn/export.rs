@@ -255,7 +255,7 @@ mod tests {
     use super::*;
     use crate::env::CHANNELS;
     use crate::learn::policy::{FrameEncoder, RiskPolicy};
-    use crate::learn::ppo::ActorCritic;
+    use crate::learn::ppo::{ActorCritic, ObsBatch};
 
     fn dims() -> ObsDims {
         ObsDims {
@@ -312,7 +312,10 @@ mod tests {
                 let actions = Tensor::randn([b, d.max_actions as i64, d.action_token as i64], cpu);
                 let _ = actions.narrow(1, 2, d.max_actions as i64 - 2).zero_();
                 let mask = Tensor::from_slice(&[1f32, 0.0, 1.0, 1.0, 0.0]).view([1, 5]).repeat([b, 1]);
-                let heads = net.forward(&Tensor::cat(&[&grids, &tcp, &actions.view([b, -1])], 1));
+                let heads = net.forward(&ObsBatch {
+                    levels: grids.shallow_clone(),
+                    floats: Tensor::cat(&[&tcp, &actions.view([b, -1])], 1),
+                });
                 let logits = heads.logits.masked_fill(&mask.eq(0.0), MASKED_LOGIT as f64);
                 let v = |t: &Tensor| Vec::<f32>::try_from(t.to_kind(Kind::Float).flatten(0, -1).contiguous()).unwrap();
                 let got = policy.run(batch, &v(&grids), &v(&tcp), &v(&actions), &v(&mask)).unwrap();

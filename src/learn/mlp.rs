@@ -4,7 +4,7 @@
 
 use tch::{Tensor, nn, nn::Module};
 
-use super::ppo::{ActorCritic, Heads};
+use super::ppo::{ActorCritic, Heads, ObsBatch};
 
 /// Orthogonal weights with `gain`, zero bias (PPO implementation detail 2).
 pub fn orthogonal(vs: &nn::Path, name: &str, inputs: usize, outputs: usize, gain: f64) -> nn::Linear {
@@ -43,8 +43,10 @@ impl MlpActorCritic {
 }
 
 impl ActorCritic for MlpActorCritic {
-    fn forward(&self, obs: &Tensor) -> Heads {
-        let out = self.actor.forward(obs);
+    /// Reads the levels then the floats of each row (CartPole's rows are all floats).
+    fn forward(&self, obs: &ObsBatch) -> Heads {
+        let obs = Tensor::cat(&[&obs.levels, &obs.floats], 1);
+        let out = self.actor.forward(&obs);
         let b = out.size()[0];
         let logits = out.narrow(1, 0, self.types);
         let param_mean = out.narrow(1, self.types, self.types * self.params).view([b, self.types, self.params]);
@@ -52,7 +54,7 @@ impl ActorCritic for MlpActorCritic {
             logits,
             param_mean,
             param_log_std: self.log_std.shallow_clone(),
-            value: self.critic.forward(obs).squeeze_dim(1),
+            value: self.critic.forward(&obs).squeeze_dim(1),
         }
     }
 }

@@ -55,6 +55,14 @@ impl EnvShape {
     pub fn obs_len(&self) -> usize {
         self.observation.iter().map(|p| p.len).sum()
     }
+
+    /// The values of a row in parts encoded as levels, and in float parts.
+    pub fn encoded_lens(&self) -> (usize, usize) {
+        self.observation.iter().fold((0, 0), |(l, f), p| match p.encoding {
+            Encoding::Levels { .. } => (l + p.len, f),
+            Encoding::Float => (l, f + p.len),
+        })
+    }
 }
 
 /// What one environment reports after a step.

@@ -8,8 +8,10 @@
 
 use tch::{Kind, Tensor, nn, nn::Module};
 
+use super::EnvShape;
 use super::mlp::orthogonal;
-use super::ppo::{ActorCritic, Heads};
+use super::ppo::{ActorCritic, Heads, ObsBatch};
+use super::risk_env::RiskVecEnv;
 
 /// The first layers that turn a frame's grids into a vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -82,6 +84,15 @@ impl ObsDims {
     }
     pub fn obs_len(&self) -> usize {
         self.grid_len() + self.frames * self.tcp_width + self.max_actions * self.action_token
+    }
+    /// The parts of the risk environment's rows of this layout.
+    pub fn env_shape(&self) -> EnvShape {
+        RiskVecEnv::shape_of([
+            self.grid_len(),
+            self.frames * self.tcp_width,
+            self.max_actions * self.action_token,
+            self.types,
+        ])
     }
 }
 
@@ -285,9 +296,9 @@ impl RiskPolicy {
         }
     }
 
-    /// Length of the observation rows this network reads.
-    pub fn obs_len_of(&self) -> usize {
-        self.dims.obs_len()
+    /// The layout of the observations this network reads.
+    pub fn dims(&self) -> &ObsDims {
+        &self.dims
     }
 
     pub fn config(&self) -> &PolicyConfig {
@@ -296,23 +307,25 @@ impl RiskPolicy {
 }
 
 impl ActorCritic for RiskPolicy {
-    fn forward(&self, obs: &Tensor) -> Heads {
+    /// The grids are the observation's levels; its floats are the TCP rows, then the
+    /// action tokens.
+    fn forward(&self, obs: &ObsBatch) -> Heads {
         let o = &self.dims;
-        let b = obs.size()[0];
+        let b = obs.levels.size()[0];
         let (t, c, h, w) = (o.frames as i64, o.channels as i64, o.rows as i64, o.cols as i64);
         let (n, a) = (o.max_actions as i64, o.action_token as i64);
-        let grid_len = o.grid_len() as i64;
         let tcp_len = t * o.tcp_width as i64;
-        // Column slices of the rows are strided: reshape copies where view cannot.
-        let grids = obs.narrow(1, 0, grid_len).reshape([b * t, c, h, w]);
-        let tcp = obs.narrow(1, grid_len, tcp_len).reshape([b * t, o.tcp_width as i64]);
-        let actions = obs.narrow(1, grid_len + tcp_len, n * a).reshape([b, n, a]);
+        let grids = obs.levels.view([b * t, c, h, w]);
+        // Column slices of the float rows are strided: reshape copies (a few KB) where
+        // view cannot.
+        let tcp = obs.floats.narrow(1, 0, tcp_len).reshape([b * t, o.tcp_width as i64]);
+        let actions = obs.floats.narrow(1, tcp_len, n * a).reshape([b, n, a]);
         let frame = Tensor::cat(&[self.frames.forward(&grids, &self.coords), self.tcp.forward(&tcp)], 1);
         let frame_tokens = self.frame_proj.forward(&frame).view([b, t, self.d]) + &self.frame_embedding;
         let action_tokens = self.action_proj.forward(&actions) + &self.action_position;
         // A padding action row has no type set.
         let padding = actions.narrow(2, 0, o.types as i64).abs().sum_dim_intlist(-1, false, Kind::Float).eq(0.0);
-        let ignore = Tensor::cat(&[Tensor::zeros([b, 1 + t], (Kind::Bool, obs.device())), padding], 1).view([
+        let ignore = Tensor::cat(&[Tensor::zeros([b, 1 + t], (Kind::Bool, obs.levels.device())), padding], 1).view([
             b,
             1,
             1,
@@ -338,6 +351,12 @@ impl ActorCritic for RiskPolicy {
 mod tests {
     use super::*;
 
+    /// Whole observation rows `[B, obs_len]` of [`dims`] as the network's batch.
+    fn batch(rows: &Tensor) -> ObsBatch {
+        let values = Vec::<f32>::try_from(rows.flatten(0, -1)).unwrap();
+        ObsBatch::from_rows(&dims().env_shape(), &values, tch::Device::Cpu)
+    }
+
     fn dims() -> ObsDims {
         ObsDims {
             frames: 4,
@@ -360,7 +379,7 @@ mod tests {
             let config = PolicyConfig { encoder, ..Default::default() };
             let net = RiskPolicy::new(&vs.root(), dims(), config);
             let obs = Tensor::rand([3, dims().obs_len() as i64], (Kind::Float, tch::Device::Cpu));
-            let h = net.forward(&obs);
+            let h = net.forward(&batch(&obs));
             assert_eq!(h.logits.size(), [3, 5]);
             assert_eq!(h.param_mean.size(), [3, 5, 3]);
             assert_eq!(h.param_log_std.size(), [5, 3]);
@@ -395,10 +414,10 @@ mod tests {
         let at = (d.grid_len() + d.frames * d.tcp_width) as i64;
         let _ = obs.narrow(1, at, (d.max_actions * d.action_token) as i64).zero_();
         let _ = obs.narrow(1, at, 1).fill_(1.0);
-        let a = net.forward(&obs).logits;
+        let a = net.forward(&batch(&obs)).logits;
         // Parameters in a padding row without a type are ignored.
         let _ = obs.narrow(1, at + 8 + 5, 3).fill_(0.7);
-        let b = net.forward(&obs).logits;
+        let b = net.forward(&batch(&obs)).logits;
         assert_eq!(f64::try_from((a - b).abs().max()).unwrap(), 0.0);
     }
 }

@@ -5,6 +5,7 @@
 //! (H-PPO, Fan et al. 2019).
 
 use std::collections::VecDeque;
+use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
 use tch::{Device, Kind, Tensor, nn};
@@ -12,7 +13,7 @@ use tch::{Device, Kind, Tensor, nn};
 use super::adam::Adam;
 
 use super::rollout::{Batch, Rollout, gae};
-use super::{EnvShape, Outcome, VecEnvironment};
+use super::{Encoding, EnvShape, Outcome, VecEnvironment};
 use crate::rng::SplitMix64;
 
 /// What a network gives for a batch of observations.
@@ -27,9 +28,63 @@ pub struct Heads {
     pub value: Tensor,
 }
 
-/// A network PPO can train: flat observation rows `[B, obs_len]` in, heads out.
+/// A network PPO can train: a batch of observations in, heads out.
 pub trait ActorCritic {
-    fn forward(&self, obs: &Tensor) -> Heads;
+    fn forward(&self, obs: &ObsBatch) -> Heads;
+}
+
+/// A batch of observation rows as a network reads them: the rows' parts encoded as
+/// levels (decoded, `[B, level values]`) and their float parts (`[B, float values]`),
+/// each a contiguous block with the parts in their order. Kept apart, the grids
+/// reach the convolution as they are; as column slices of whole rows they had to be
+/// copied first (twice the minibatch's tens of megabytes, every minibatch).
+pub struct ObsBatch {
+    pub levels: Tensor,
+    pub floats: Tensor,
+}
+
+impl ObsBatch {
+    /// `rows` (whole observation rows of `shape`, one after another) split by encoding.
+    pub fn from_rows(shape: &EnvShape, rows: &[f32], device: Device) -> ObsBatch {
+        let n = rows.len() / shape.obs_len().max(1);
+        let (nl, nf) = shape.encoded_lens();
+        let split = |levels: bool, width: usize| {
+            filled([n, width], |out| {
+                let mut out = out.iter_mut();
+                for row in rows.chunks_exact(shape.obs_len()) {
+                    let mut at = 0;
+                    for part in &shape.observation {
+                        if matches!(part.encoding, Encoding::Levels { .. }) == levels {
+                            // The part first: zip stops on it without taking from `out`.
+                            for (&v, o) in row[at..at + part.len].iter().zip(out.by_ref()) {
+                                o.write(v);
+                            }
+                        }
+                        at += part.len;
+                    }
+                }
+            })
+            .to_device(device)
+        };
+        ObsBatch { levels: split(true, nl), floats: split(false, nf) }
+    }
+}
+
+/// A new contiguous `[rows, width]` f32 tensor on the CPU, its storage written in place
+/// by `fill`, which must write every value.
+fn filled(size: [usize; 2], fill: impl FnOnce(&mut [MaybeUninit<f32>])) -> Tensor {
+    let t = Tensor::empty([size[0] as i64, size[1] as i64], (Kind::Float, Device::Cpu));
+    let n = size[0] * size[1];
+    if n == 0 {
+        fill(&mut []);
+        return t;
+    }
+    // SAFETY: `t` was just created, contiguous, of n f32 values on the CPU, and nothing
+    // else refers to its storage; the slice (of possibly uninitialised values, hence
+    // MaybeUninit) lives only while `fill` runs.
+    let data = unsafe { std::slice::from_raw_parts_mut(t.data_ptr() as *mut MaybeUninit<f32>, n) };
+    fill(data);
+    t
 }
 
 /// Masked logits get this instead of −∞: its probability is exactly 0 in f32, and
@@ -208,8 +263,8 @@ impl<N: ActorCritic> Ppo<N> {
             .then(|| self.recent.iter().filter(|e| e.success).count() as f64 / self.recent.len() as f64)
     }
 
-    fn rows(&self, obs: &[f32], rows: usize) -> Tensor {
-        Tensor::from_slice(obs).view([rows as i64, self.shape.obs_len() as i64]).to_device(self.device())
+    fn rows(&self, obs: &[f32]) -> ObsBatch {
+        ObsBatch::from_rows(&self.shape, obs, self.device())
     }
 
     fn masks(&self, type_mask: &[bool], param_use: &[bool], rows: usize) -> (Tensor, Tensor) {
@@ -289,7 +344,7 @@ impl<N: ActorCritic> Ppo<N> {
             let t0 = Instant::now();
             env.observe(&mut obs, &mut type_mask, &mut param_use);
             env_time += t0.elapsed();
-            let x = self.rows(&obs, e);
+            let x = self.rows(&obs);
             let (tm, pu) = self.masks(&type_mask, &param_use, e);
             let heads = self.net.forward(&x);
             let logits = heads.logits.masked_fill(&tm.logical_not(), MASKED_LOGIT);
@@ -306,12 +361,8 @@ impl<N: ActorCritic> Ppo<N> {
             let params_v: Vec<f32> = Vec::try_from(&params.to_device(Device::Cpu).flatten(0, -1)).expect("params");
             let logp_v: Vec<f32> = Vec::try_from(&ev.log_prob.to_device(Device::Cpu)).expect("log_prob");
             let value_v: Vec<f32> = Vec::try_from(&heads.value.to_device(Device::Cpu)).expect("value");
+            self.rollout.push_observations(&obs, &type_mask, &param_use);
             for i in 0..e {
-                self.rollout.push_observation(
-                    &obs[i * l..(i + 1) * l],
-                    &type_mask[i * k..(i + 1) * k],
-                    &param_use[i * k * p..(i + 1) * k * p],
-                );
                 self.rollout.push_action(kinds_v[i], &params_v[i * p..(i + 1) * p], logp_v[i], value_v[i]);
             }
             let t0 = Instant::now();
@@ -331,7 +382,7 @@ impl<N: ActorCritic> Ppo<N> {
         let t0 = Instant::now();
         env.observe(&mut obs, &mut type_mask, &mut param_use);
         env_time += t0.elapsed();
-        let last = self.net.forward(&self.rows(&obs, e)).value;
+        let last = self.net.forward(&self.rows(&obs)).value;
         (Vec::try_from(&last.to_device(Device::Cpu)).expect("values"), env_time)
     }
 
@@ -347,8 +398,7 @@ impl<N: ActorCritic> Ppo<N> {
         }
         let rows: Vec<f32> = truncated.iter().flat_map(|&i| final_obs[i * l..(i + 1) * l].iter().copied()).collect();
         let v: Vec<f32> =
-            Vec::try_from(&self.net.forward(&self.rows(&rows, truncated.len())).value.to_device(Device::Cpu))
-                .expect("values");
+            Vec::try_from(&self.net.forward(&self.rows(&rows)).value.to_device(Device::Cpu)).expect("values");
         for (&i, v) in truncated.iter().zip(v) {
             values[i] = v;
         }
@@ -379,7 +429,7 @@ impl<N: ActorCritic> Ppo<N> {
             for (m, indices) in order.chunks(mb).enumerate() {
                 let batch = self.rollout.batch(indices);
                 let rows = indices.len();
-                let t = self.tensors(&batch, rows);
+                let t = self.tensors(&batch, indices);
                 let adv = gather(&advantages, indices, self.device());
                 let ret = gather(&returns, indices, self.device());
                 let heads = self.net.forward(&t.obs);
@@ -420,12 +470,21 @@ impl<N: ActorCritic> Ppo<N> {
         stats
     }
 
-    fn tensors(&self, b: &Batch, rows: usize) -> BatchTensors {
+    fn tensors(&self, b: &Batch, indices: &[usize]) -> BatchTensors {
         let d = self.device();
+        let rows = indices.len();
         let (type_mask, param_use) = self.masks(&b.type_masks, &b.param_use, rows);
         let kinds: Vec<i64> = b.kinds.iter().map(|&k| k as i64).collect();
+        let (nl, nf) = self.shape.encoded_lens();
+        // Both parts are written in one call: build the level tensor and write the floats
+        // into a second one from inside it.
+        let mut floats = None;
+        let levels = filled([rows, nl], |levels| {
+            floats = Some(filled([rows, nf], |floats| self.rollout.observations_into(indices, levels, floats)));
+        });
+        let floats = floats.expect("written with the levels");
         BatchTensors {
-            obs: self.rows(&b.obs, rows),
+            obs: ObsBatch { levels: levels.to_device(d), floats: floats.to_device(d) },
             type_mask,
             param_use,
             kinds: Tensor::from_slice(&kinds).to_device(d),
@@ -437,7 +496,7 @@ impl<N: ActorCritic> Ppo<N> {
 }
 
 struct BatchTensors {
-    obs: Tensor,
+    obs: ObsBatch,
     type_mask: Tensor,
     param_use: Tensor,
     kinds: Tensor,
@@ -475,7 +534,30 @@ pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::ObsPart;
     use super::*;
+
+    /// Parts of both encodings, interleaved: each tensor holds its parts in order,
+    /// row after row, every value in place.
+    #[test]
+    fn a_batch_splits_rows_by_encoding_in_part_order() {
+        let part = |name, len, encoding| ObsPart { name, len, encoding };
+        let shape = EnvShape {
+            observation: vec![
+                part("a", 2, Encoding::Float),
+                part("b", 3, Encoding::Levels { steps: 5 }),
+                part("c", 1, Encoding::Float),
+                part("d", 2, Encoding::Levels { steps: 1 }),
+            ],
+            action_types: 1,
+            params: 0,
+        };
+        let rows: Vec<f32> = (0..16).map(|v| v as f32).collect();
+        let batch = ObsBatch::from_rows(&shape, &rows, Device::Cpu);
+        let values = |t: &Tensor| (t.size(), Vec::<f32>::try_from(t.flatten(0, -1)).unwrap());
+        assert_eq!(values(&batch.levels), (vec![2, 5], vec![2.0, 3.0, 4.0, 6.0, 7.0, 10.0, 11.0, 12.0, 14.0, 15.0]));
+        assert_eq!(values(&batch.floats), (vec![2, 3], vec![0.0, 1.0, 5.0, 8.0, 9.0, 13.0]));
+    }
 
     #[test]
     fn shuffled_minibatches_cover_every_sample_once_per_epoch() {

@@ -179,17 +179,13 @@ mod tests {
         let token = &obs[l + spec.observation_sizes()[0] + spec.observation_sizes()[1]..][..ACTION_TOKEN];
         assert_eq!(token, [1.0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.5, 1.0]);
         let mut rollout = Rollout::new(shape, 2, 1);
-        for i in 0..2 {
-            rollout.push_observation(
-                &obs[i * l..(i + 1) * l],
-                &tm[i * k..(i + 1) * k],
-                &pu[i * k * p..(i + 1) * k * p],
-            );
+        rollout.push_observations(&obs, &tm, &pu);
+        for _ in 0..2 {
             rollout.push_action(3, &[0.0; 3], 0.0, 0.0);
         }
         let batch = rollout.batch(&[0, 1]);
         assert_eq!(
-            batch.obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            rollout.observations(&[0, 1]).iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
         assert_eq!(batch.type_masks, tm);

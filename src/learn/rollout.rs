@@ -3,6 +3,10 @@
 //! Observations are stored compactly: parts encoded as levels (grid channels) take a
 //! byte per value and are expanded to f32 only for the minibatch being trained on.
 
+use std::mem::MaybeUninit;
+
+use rayon::prelude::*;
+
 use super::{Encoding, EnvShape};
 
 /// One step of every environment, in the order the learner saw it.
@@ -27,10 +31,10 @@ pub struct Rollout {
     pub ends: Vec<bool>,
 }
 
-/// The decoded samples of a minibatch, row-major.
+/// The samples of a minibatch but their observations ([`Rollout::observations_into`]),
+/// row-major.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Batch {
-    pub obs: Vec<f32>,
     pub type_masks: Vec<bool>,
     pub param_use: Vec<bool>,
     pub kinds: Vec<usize>,
@@ -42,10 +46,7 @@ pub struct Batch {
 impl Rollout {
     pub fn new(shape: EnvShape, num_envs: usize, steps: usize) -> Rollout {
         let capacity = num_envs * steps;
-        let (floats, levels) = shape.observation.iter().fold((0, 0), |(f, l), p| match p.encoding {
-            Encoding::Float => (f + p.len, l),
-            Encoding::Levels { .. } => (f, l + p.len),
-        });
+        let (levels, floats) = shape.encoded_lens();
         let (k, p) = (shape.action_types, shape.params);
         Rollout {
             floats: Vec::with_capacity(capacity * floats),
@@ -89,25 +90,46 @@ impl Rollout {
         self.len == self.capacity
     }
 
-    /// Stores one observation row with its masks (before the action is known).
+    /// Stores observation rows (one or more, one after another) with their masks,
+    /// before their actions are known. The rows' levels are encoded in parallel.
     ///
     /// # Panics
-    /// If a levels part holds a value that is not k / steps: the environment broke its
-    /// declared encoding and the stored observation would differ from the one acted on.
-    pub fn push_observation(&mut self, obs: &[f32], type_mask: &[bool], param_use: &[bool]) {
-        assert!(self.len < self.capacity, "rollout full");
-        let mut at = 0;
-        for part in &self.shape.observation {
-            let values = &obs[at..at + part.len];
-            match part.encoding {
-                Encoding::Levels { steps } => encode_levels(values, steps, part.name, &mut self.levels),
-                Encoding::Float => self.floats.extend_from_slice(values),
-            }
-            at += part.len;
+    /// If the rows do not fit the rollout, or a levels part holds a value that is not
+    /// k / steps: the environment broke its declared encoding and the stored
+    /// observation would differ from the one acted on.
+    pub fn push_observations(&mut self, rows: &[f32], type_masks: &[bool], param_use: &[bool]) {
+        let obs_len = self.shape.obs_len();
+        let n = rows.len() / obs_len.max(1);
+        assert!(n * obs_len == rows.len() && self.len + n <= self.capacity, "rollout full or rows cut");
+        let (nl, _) = self.shape.encoded_lens();
+        let parts = &self.shape.observation;
+        let start = self.levels.len();
+        self.levels.resize(start + n * nl, 0);
+        if nl > 0 {
+            self.levels[start..].par_chunks_mut(nl).zip(rows.par_chunks(obs_len)).for_each(|(out, row)| {
+                let (mut out, mut at) = (out, 0);
+                for part in parts {
+                    if let Encoding::Levels { steps } = part.encoding {
+                        let (here, rest) = out.split_at_mut(part.len);
+                        encode_levels(&row[at..at + part.len], steps, part.name, here);
+                        out = rest;
+                    }
+                    at += part.len;
+                }
+            });
         }
-        self.type_masks.extend_from_slice(type_mask);
+        for row in rows.chunks_exact(obs_len.max(1)) {
+            let mut at = 0;
+            for part in parts {
+                if part.encoding == Encoding::Float {
+                    self.floats.extend_from_slice(&row[at..at + part.len]);
+                }
+                at += part.len;
+            }
+        }
+        self.type_masks.extend_from_slice(type_masks);
         self.param_use.extend_from_slice(param_use);
-        self.len += 1;
+        self.len += n;
     }
 
     /// Stores what was done at the last observation pushed.
@@ -123,30 +145,78 @@ impl Rollout {
         self.ends.push(ended);
     }
 
-    /// The samples at `indices`, observations expanded to f32.
-    pub fn batch(&self, indices: &[usize]) -> Batch {
-        let (k, p) = (self.shape.action_types, self.shape.params);
-        let obs_len = self.shape.obs_len();
-        let (nf, nl) = (self.floats.len() / self.len.max(1), self.levels.len() / self.len.max(1));
-        let mut obs = Vec::with_capacity(indices.len() * obs_len);
-        for &i in indices {
-            let (mut f, mut l) = (&self.floats[i * nf..(i + 1) * nf], &self.levels[i * nl..(i + 1) * nl]);
-            for part in &self.shape.observation {
-                match part.encoding {
-                    Encoding::Levels { steps } => {
-                        obs.extend(l[..part.len].iter().map(|&b| decode_level(b, steps)));
-                        l = &l[part.len..];
+    /// Writes the observations at `indices`, row after row, into `levels` (each row's
+    /// level parts, decoded, in their order) and `floats` (its float parts): every
+    /// value of both, which hold `indices.len()` times [`EnvShape::encoded_lens`].
+    /// They may be uninitialised (a tensor's new storage, written without a second
+    /// copy); the rows are decoded in parallel.
+    ///
+    /// # Panics
+    /// If the lengths are not those, or an index is past the samples pushed.
+    pub fn observations_into(
+        &self,
+        indices: &[usize],
+        levels: &mut [MaybeUninit<f32>],
+        floats: &mut [MaybeUninit<f32>],
+    ) {
+        let (nl, nf) = self.shape.encoded_lens();
+        assert!(levels.len() == indices.len() * nl && floats.len() == indices.len() * nf, "observation buffers");
+        assert!(indices.iter().all(|&i| i < self.len), "sample index");
+        if nl > 0 {
+            levels.par_chunks_mut(nl).zip(indices.par_iter()).for_each(|(out, &i)| {
+                let mut stored = &self.levels[i * nl..(i + 1) * nl];
+                let mut out = out;
+                for part in &self.shape.observation {
+                    if let Encoding::Levels { steps } = part.encoding {
+                        let (here, rest) = out.split_at_mut(part.len);
+                        for (o, &b) in here.iter_mut().zip(&stored[..part.len]) {
+                            o.write(decode_level(b, steps));
+                        }
+                        (out, stored) = (rest, &stored[part.len..]);
                     }
-                    Encoding::Float => {
-                        obs.extend_from_slice(&f[..part.len]);
-                        f = &f[part.len..];
-                    }
+                }
+            });
+        }
+        if nf > 0 {
+            for (out, &i) in floats.chunks_exact_mut(nf).zip(indices) {
+                for (o, &v) in out.iter_mut().zip(&self.floats[i * nf..(i + 1) * nf]) {
+                    o.write(v);
                 }
             }
         }
+    }
+
+    /// The observation rows at `indices` as they were pushed, for tests of the storage.
+    #[cfg(test)]
+    pub(crate) fn observations(&self, indices: &[usize]) -> Vec<f32> {
+        let (nl, nf) = self.shape.encoded_lens();
+        let mut levels = vec![MaybeUninit::uninit(); indices.len() * nl];
+        let mut floats = vec![MaybeUninit::uninit(); indices.len() * nf];
+        self.observations_into(indices, &mut levels, &mut floats);
+        // SAFETY: `observations_into` wrote every value of both.
+        let (levels, floats): (Vec<f32>, Vec<f32>) = unsafe {
+            (levels.iter().map(|v| v.assume_init()).collect(), floats.iter().map(|v| v.assume_init()).collect())
+        };
+        let mut rows = Vec::with_capacity(indices.len() * self.shape.obs_len());
+        for r in 0..indices.len() {
+            let (mut l, mut f) = (&levels[r * nl..(r + 1) * nl], &floats[r * nf..(r + 1) * nf]);
+            for part in &self.shape.observation {
+                let from = match part.encoding {
+                    Encoding::Levels { .. } => &mut l,
+                    Encoding::Float => &mut f,
+                };
+                rows.extend_from_slice(&from[..part.len]);
+                *from = &from[part.len..];
+            }
+        }
+        rows
+    }
+
+    /// The samples at `indices`, without their observations.
+    pub fn batch(&self, indices: &[usize]) -> Batch {
+        let (k, p) = (self.shape.action_types, self.shape.params);
         let rows = |v: &[bool], w: usize| indices.iter().flat_map(|&i| v[i * w..(i + 1) * w].iter().copied()).collect();
         Batch {
-            obs,
             type_masks: rows(&self.type_masks, k),
             param_use: rows(&self.param_use, k * p),
             kinds: indices.iter().map(|&i| self.kinds[i]).collect(),
@@ -166,7 +236,7 @@ fn decode_level(byte: u8, steps: u8) -> f32 {
     byte as f32 / steps as f32
 }
 
-/// Appends the levels of `values` to `out`, a byte each: the nearest level, which must
+/// Writes the levels of `values` into `out`, a byte each: the nearest level, which must
 /// decode back to the value exactly. Two passes without a branch per value (the
 /// rounding, then the check), so that both run vectorised: a rollout encodes millions
 /// of grid values per update, and a per-value check was most of the collection's time.
@@ -174,13 +244,14 @@ fn decode_level(byte: u8, steps: u8) -> f32 {
 /// # Panics
 /// If a value is not k / steps for a byte k (negative, NaN, past 255 / steps or off
 /// the levels), naming the observation part.
-fn encode_levels(values: &[f32], steps: u8, part: &str, out: &mut Vec<u8>) {
-    let start = out.len();
+fn encode_levels(values: &[f32], steps: u8, part: &str, out: &mut [u8]) {
     // `as u8` saturates: a negative value or NaN lands on 0, one past the top level on
     // 255, and neither survives the exact check.
-    out.extend(values.iter().map(|&v| (v * steps as f32 + 0.5) as u8));
-    let exact = out[start..].iter().zip(values).fold(true, |ok, (&b, &v)| ok & (decode_level(b, steps) == v));
-    if !exact && let Some(v) = values.iter().zip(&out[start..]).find(|&(&v, &b)| decode_level(b, steps) != v) {
+    for (o, &v) in out.iter_mut().zip(values) {
+        *o = (v * steps as f32 + 0.5) as u8;
+    }
+    let exact = out.iter().zip(values).fold(true, |ok, (&b, &v)| ok & (decode_level(b, steps) == v));
+    if !exact && let Some(v) = values.iter().zip(out.iter()).find(|&(&v, &b)| decode_level(b, steps) != v) {
         panic!("observation part {part} holds {}, not a multiple of 1/{steps} in 0..=255/{steps}", v.0);
     }
 }
@@ -239,22 +310,50 @@ mod tests {
         let a = [0.0, 1.0, 0.2, 0.4, 0.6, 0.8, -0.123_456_7, 3.5];
         let b = [1.0, 1.0, 0.0, 0.0, 1.0 / 5.0, 4.0 / 5.0, 0.1, -1e-30];
         for o in [&a, &b] {
-            r.push_observation(o, &[true, false], &[false, true]);
+            r.push_observations(o, &[true, false], &[false, true]);
             r.push_action(1, &[7.5], -0.5, 0.25);
         }
         let batch = r.batch(&[1, 0]);
+        let obs = r.observations(&[1, 0]);
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&batch.obs[..8]), bits(&b));
-        assert_eq!(bits(&batch.obs[8..]), bits(&a));
+        assert_eq!(bits(&obs[..8]), bits(&b));
+        assert_eq!(bits(&obs[8..]), bits(&a));
         assert_eq!(batch.type_masks, [true, false, true, false]);
         assert_eq!(batch.params, [7.5, 7.5]);
+    }
+
+    /// Levels of two step sizes between float parts, several rows pushed at once and
+    /// read back in another order.
+    #[test]
+    fn interleaved_parts_round_trip_exactly() {
+        let part = |name, len, encoding| ObsPart { name, len, encoding };
+        let shape = EnvShape {
+            observation: vec![
+                part("a", 1, Encoding::Float),
+                part("b", 2, Encoding::Levels { steps: 5 }),
+                part("c", 2, Encoding::Float),
+                part("d", 1, Encoding::Levels { steps: 2 }),
+            ],
+            action_types: 1,
+            params: 0,
+        };
+        let mut r = Rollout::new(shape, 3, 1);
+        let rows = [
+            [0.1, 0.2, 51.0, -7.0, 1e-30, 0.5],
+            [f32::MAX, 0.0, 1.0, 0.3, 0.7, 127.5],
+            [-0.0, 0.4, 0.6, 2.0, 3.0, 0.0],
+        ];
+        r.push_observations(rows.as_flattened(), &[true; 3], &[]);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let back = r.observations(&[2, 0, 1]);
+        assert_eq!(bits(&back), bits(&[rows[2], rows[0], rows[1]].concat()));
     }
 
     #[test]
     fn every_level_round_trips() {
         // The environment writes levels as `l as f32 / 5.0`; every byte's level comes back.
         let values: Vec<f32> = (0..=255u8).map(|l| l as f32 / 5.0).collect();
-        let mut bytes = Vec::new();
+        let mut bytes = vec![0; 256];
         encode_levels(&values, 5, "R/5", &mut bytes);
         assert_eq!(bytes, (0..=255u8).collect::<Vec<_>>());
         for (&b, v) in bytes.iter().zip(&values) {
@@ -265,12 +364,12 @@ mod tests {
     #[test]
     fn negative_nan_and_too_large_values_are_refused() {
         // The top level, 255/5, is the last a byte holds.
-        let mut bytes = Vec::new();
+        let mut bytes = [0];
         encode_levels(&[255.0 / 5.0], 5, "grids", &mut bytes);
         assert_eq!(bytes, [255]);
         for v in [-0.2f32, f32::NAN, 51.2, 1e9, 0.1] {
             // Among good values, so that the check finds it wherever it lies.
-            let caught = std::panic::catch_unwind(|| encode_levels(&[0.2, v, 1.0], 5, "grids", &mut Vec::new()));
+            let caught = std::panic::catch_unwind(|| encode_levels(&[0.2, v, 1.0], 5, "grids", &mut [0; 3]));
             assert!(caught.is_err(), "{v} was encoded");
         }
     }
@@ -279,7 +378,7 @@ mod tests {
     #[should_panic(expected = "grids")]
     fn a_value_off_the_declared_levels_is_refused() {
         let mut r = Rollout::new(grid_shape(), 1, 1);
-        r.push_observation(&[0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], &[true, true], &[true, true]);
+        r.push_observations(&[0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], &[true, true], &[true, true]);
     }
 
     #[test]

@@ -14,7 +14,7 @@ use tch::{Device, Kind, Tensor, nn};
 
 use super::EnvShape;
 use super::policy::{ObsDims, PolicyConfig, RiskPolicy};
-use super::ppo::{ActorCritic, Ppo, PpoConfig, RateAnchor, UpdateStats, deterministic_action};
+use super::ppo::{ActorCritic, ObsBatch, Ppo, PpoConfig, RateAnchor, UpdateStats, deterministic_action};
 use super::risk_env::{RiskVecEnv, observe_one};
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, Action, CHANNELS, Env, EnvConfig, EnvSpec, Episode, Observation};
 use crate::error::{Error, InputError};
@@ -884,13 +884,14 @@ fn safe_file_stem(name: &str) -> String {
 pub fn deterministic_episode(net: &RiskPolicy, spec: &Arc<EnvSpec>, device: Device) -> (Vec<Measure>, f64, bool) {
     let _guard = tch::no_grad_guard();
     let sizes = spec.observation_sizes();
+    let shape = RiskVecEnv::shape_of(sizes);
     let (k, p) = (ACTION_TYPES.len(), 3);
     let mut obs = vec![0f32; sizes[0] + sizes[1] + sizes[2]];
     let (mut type_mask, mut param_use) = (vec![false; k], vec![false; k * p]);
     let mut env = Env::new(spec.clone());
     let episode = Episode::run(&mut env, |env, _| {
         observe_one(env, sizes, &mut obs, &mut type_mask, &mut param_use);
-        let x = Tensor::from_slice(&obs).view([1, obs.len() as i64]).to_device(device);
+        let x = ObsBatch::from_rows(&shape, &obs, device);
         let mask = Tensor::from_slice(&type_mask).view([1, k as i64]).to_device(device);
         let heads = net.forward(&x);
         let (kind, params) = deterministic_action(&heads, &mask);
