@@ -65,6 +65,23 @@ impl EnvShape {
     }
 }
 
+/// Rows of 8 values with parts of both encodings interleaved (floats 2, levels k/5 3,
+/// floats 1, levels k/2 2), for tests of how rows are split and stored.
+#[cfg(test)]
+pub(crate) fn interleaved_shape() -> EnvShape {
+    let part = |name, len, encoding| ObsPart { name, len, encoding };
+    EnvShape {
+        observation: vec![
+            part("a", 2, Encoding::Float),
+            part("b", 3, Encoding::Levels { steps: 5 }),
+            part("c", 1, Encoding::Float),
+            part("d", 2, Encoding::Levels { steps: 2 }),
+        ],
+        action_types: 1,
+        params: 0,
+    }
+}
+
 /// What one environment reports after a step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Outcome {

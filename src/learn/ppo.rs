@@ -534,26 +534,15 @@ pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::ObsPart;
+    use super::super::interleaved_shape;
     use super::*;
 
     /// Parts of both encodings, interleaved: each tensor holds its parts in order,
     /// row after row, every value in place.
     #[test]
     fn a_batch_splits_rows_by_encoding_in_part_order() {
-        let part = |name, len, encoding| ObsPart { name, len, encoding };
-        let shape = EnvShape {
-            observation: vec![
-                part("a", 2, Encoding::Float),
-                part("b", 3, Encoding::Levels { steps: 5 }),
-                part("c", 1, Encoding::Float),
-                part("d", 2, Encoding::Levels { steps: 1 }),
-            ],
-            action_types: 1,
-            params: 0,
-        };
         let rows: Vec<f32> = (0..16).map(|v| v as f32).collect();
-        let batch = ObsBatch::from_rows(&shape, &rows, Device::Cpu);
+        let batch = ObsBatch::from_rows(&interleaved_shape(), &rows, Device::Cpu);
         let values = |t: &Tensor| (t.size(), Vec::<f32>::try_from(t.flatten(0, -1)).unwrap());
         assert_eq!(values(&batch.levels), (vec![2, 5], vec![2.0, 3.0, 4.0, 6.0, 7.0, 10.0, 11.0, 12.0, 14.0, 15.0]));
         assert_eq!(values(&batch.floats), (vec![2, 3], vec![0.0, 1.0, 5.0, 8.0, 9.0, 13.0]));

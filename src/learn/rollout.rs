@@ -326,22 +326,11 @@ mod tests {
     /// read back in another order.
     #[test]
     fn interleaved_parts_round_trip_exactly() {
-        let part = |name, len, encoding| ObsPart { name, len, encoding };
-        let shape = EnvShape {
-            observation: vec![
-                part("a", 1, Encoding::Float),
-                part("b", 2, Encoding::Levels { steps: 5 }),
-                part("c", 2, Encoding::Float),
-                part("d", 1, Encoding::Levels { steps: 2 }),
-            ],
-            action_types: 1,
-            params: 0,
-        };
-        let mut r = Rollout::new(shape, 3, 1);
+        let mut r = Rollout::new(super::super::interleaved_shape(), 3, 1);
         let rows = [
-            [0.1, 0.2, 51.0, -7.0, 1e-30, 0.5],
-            [f32::MAX, 0.0, 1.0, 0.3, 0.7, 127.5],
-            [-0.0, 0.4, 0.6, 2.0, 3.0, 0.0],
+            [0.1, -7.0, 0.2, 51.0, 0.0, 1e-30, 0.5, 127.5],
+            [f32::MAX, 3.0, 0.0, 1.0, 0.4, 0.7, 127.5, 0.0],
+            [-0.0, 2.0, 0.4, 0.6, 51.0, 3.0, 0.0, 1.5],
         ];
         r.push_observations(rows.as_flattened(), &[true; 3], &[]);
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
