@@ -56,6 +56,14 @@ impl EnvShape {
         self.observation.iter().map(|p| p.len).sum()
     }
 
+    /// Each part of `row` (one observation row) with its values.
+    pub fn parts_of<'a>(&'a self, row: &'a [f32]) -> impl Iterator<Item = (&'a ObsPart, &'a [f32])> {
+        self.observation.iter().scan(0, move |at, part| {
+            *at += part.len;
+            Some((part, &row[*at - part.len..*at]))
+        })
+    }
+
     /// The values of a row in parts encoded as levels, and in float parts.
     pub fn encoded_lens(&self) -> (usize, usize) {
         self.observation.iter().fold((0, 0), |(l, f), p| match p.encoding {

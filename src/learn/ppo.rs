@@ -52,15 +52,13 @@ impl ObsBatch {
             filled([n, width], |out| {
                 let mut out = out.iter_mut();
                 for row in rows.chunks_exact(shape.obs_len()) {
-                    let mut at = 0;
-                    for part in &shape.observation {
+                    for (part, values) in shape.parts_of(row) {
                         if matches!(part.encoding, Encoding::Levels { .. }) == levels {
                             // The part first: zip stops on it without taking from `out`.
-                            for (&v, o) in row[at..at + part.len].iter().zip(out.by_ref()) {
+                            for (&v, o) in values.iter().zip(out.by_ref()) {
                                 o.write(v);
                             }
                         }
-                        at += part.len;
                     }
                 }
             })

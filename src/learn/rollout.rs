@@ -102,29 +102,26 @@ impl Rollout {
         let n = rows.len() / obs_len.max(1);
         assert!(n * obs_len == rows.len() && self.len + n <= self.capacity, "rollout full or rows cut");
         let (nl, _) = self.shape.encoded_lens();
-        let parts = &self.shape.observation;
+        let shape = &self.shape;
         let start = self.levels.len();
         self.levels.resize(start + n * nl, 0);
         if nl > 0 {
             self.levels[start..].par_chunks_mut(nl).zip(rows.par_chunks(obs_len)).for_each(|(out, row)| {
-                let (mut out, mut at) = (out, 0);
-                for part in parts {
+                let mut out = out;
+                for (part, values) in shape.parts_of(row) {
                     if let Encoding::Levels { steps } = part.encoding {
                         let (here, rest) = out.split_at_mut(part.len);
-                        encode_levels(&row[at..at + part.len], steps, part.name, here);
+                        encode_levels(values, steps, part.name, here);
                         out = rest;
                     }
-                    at += part.len;
                 }
             });
         }
         for row in rows.chunks_exact(obs_len.max(1)) {
-            let mut at = 0;
-            for part in parts {
+            for (part, values) in shape.parts_of(row) {
                 if part.encoding == Encoding::Float {
-                    self.floats.extend_from_slice(&row[at..at + part.len]);
+                    self.floats.extend_from_slice(values);
                 }
-                at += part.len;
             }
         }
         self.type_masks.extend_from_slice(type_masks);
