@@ -46,23 +46,32 @@ impl Adam {
         tch::no_grad(|| {
             let grads: Vec<Option<Tensor>> =
                 self.vars.iter().map(|(_, t)| Some(t.grad()).filter(Tensor::defined)).collect();
-            let squares: Vec<Tensor> = grads.iter().flatten().map(|g| g.square().sum(Kind::Float)).collect();
-            if squares.is_empty() {
+            // The global norm is the norm of the per-variable norms: one operation per
+            // variable rather than a square and a sum.
+            let norms: Vec<Tensor> = grads.iter().flatten().map(Tensor::norm).collect();
+            if norms.is_empty() {
                 return;
             }
-            let norm = f64::try_from(Tensor::stack(&squares, 0).sum(Kind::Float).sqrt()).expect("gradient norm");
+            let norm = f64::try_from(Tensor::stack(&norms, 0).norm()).expect("gradient norm");
             let scale = (max_norm / (norm + 1e-6)).min(1.0);
             self.step += 1;
             let bias1 = 1.0 - self.beta1.powi(self.step as i32);
             let bias2 = 1.0 - self.beta2.powi(self.step as i32);
+            // In place where libtorch allows it, as PyTorch's own Adam: a step runs these
+            // few operations on each of some forty small tensors, and each operation's
+            // dispatch costs more than its arithmetic.
             for (i, grad) in grads.iter().enumerate() {
                 let Some(grad) = grad else { continue };
-                let g = grad * scale;
-                let _ = self.m[i].g_mul_scalar_(self.beta1).g_add_(&(&g * (1.0 - self.beta1)));
-                let _ = self.v[i].g_mul_scalar_(self.beta2).g_add_(&(g.square() * (1.0 - self.beta2)));
-                let denom = self.v[i].sqrt() / bias2.sqrt() + self.eps;
-                let update = &self.m[i] / denom * (self.lr / bias1);
-                let _ = self.vars[i].1.g_sub_(&update);
+                let mut g = grad.shallow_clone();
+                if scale < 1.0 {
+                    let _ = g.g_mul_scalar_(scale);
+                }
+                // Both moments are running means: m ← m + (1 − β₁)(g − m), likewise v of g².
+                let _ = self.m[i].lerp_(&g, 1.0 - self.beta1);
+                let _ = self.v[i].lerp_(&g.square(), 1.0 - self.beta2);
+                let mut denom = self.v[i].sqrt();
+                let _ = denom.g_div_scalar_(bias2.sqrt()).g_add_scalar_(self.eps);
+                let _ = self.vars[i].1.addcdiv_(&(&self.m[i] * (-self.lr / bias1)), &denom);
             }
         });
     }
@@ -106,7 +115,8 @@ mod tests {
     use tch::nn::{Module, OptimizerConfig};
 
     /// The same steps as libtorch's own Adam (tch `nn::Adam`, whose moments cannot be
-    /// read), with the same gradient-norm clipping.
+    /// read), with the same gradient-norm clipping: a small clip norm that acts on
+    /// every step, and a large one that never does.
     #[test]
     fn steps_equal_libtorch_adam_with_norm_clipping() {
         tch::manual_seed(5);
@@ -117,21 +127,25 @@ mod tests {
             let net = nn::linear(vs.root() / "l", 4, 2, Default::default());
             (vs, net)
         };
-        let (vs_a, net_a) = build();
-        let (mut vs_b, net_b) = build();
-        // The same start (tests in other threads draw from the same global generator).
-        vs_b.copy(&vs_a).unwrap();
-        let mut ours = Adam::new(&vs_a, 0.01, 1e-5);
-        let mut theirs = nn::Adam::default().eps(1e-5).build(&vs_b, 0.01).unwrap();
-        for _ in 0..20 {
-            // A small clip norm makes the clipping act on every step.
-            ours.backward_step_clip_norm(&(net_a.forward(&x) - &y).square().mean(Kind::Float), 0.1);
-            theirs.backward_step_clip_norm(&(net_b.forward(&x) - &y).square().mean(Kind::Float), 0.1);
-        }
-        for (name, a) in vs_a.variables() {
-            let b = &vs_b.variables()[&name];
-            let diff = f64::try_from((&a - b).abs().max()).unwrap();
-            assert!(diff < 1e-6, "{name}: {diff}");
+        for max_norm in [0.1, 100.0] {
+            let (vs_a, net_a) = build();
+            let (mut vs_b, net_b) = build();
+            // The same start (tests in other threads draw from the same global generator).
+            vs_b.copy(&vs_a).unwrap();
+            let start = vs_a.variables()["l.weight"].copy();
+            let mut ours = Adam::new(&vs_a, 0.01, 1e-5);
+            let mut theirs = nn::Adam::default().eps(1e-5).build(&vs_b, 0.01).unwrap();
+            for _ in 0..20 {
+                ours.backward_step_clip_norm(&(net_a.forward(&x) - &y).square().mean(Kind::Float), max_norm);
+                theirs.backward_step_clip_norm(&(net_b.forward(&x) - &y).square().mean(Kind::Float), max_norm);
+            }
+            let moved = f64::try_from((&vs_a.variables()["l.weight"] - &start).abs().max()).unwrap();
+            assert!(moved > 0.05, "clip {max_norm}: the steps moved the weights by {moved} only");
+            for (name, a) in vs_a.variables() {
+                let b = &vs_b.variables()[&name];
+                let diff = f64::try_from((&a - b).abs().max()).unwrap();
+                assert!(diff < 1e-6, "clip {max_norm}, {name}: {diff}");
+            }
         }
     }
 

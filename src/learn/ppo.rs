@@ -342,6 +342,10 @@ impl<N: ActorCritic> Ppo<N> {
             let t0 = Instant::now();
             env.observe(&mut obs, &mut type_mask, &mut param_use);
             env_time += t0.elapsed();
+            // Stored (in parallel) before the forward pass, not after it: libtorch's worker
+            // threads spin for a while after each of its operations and take a core from
+            // parallel work that follows them on two cores (docs/training.md).
+            self.rollout.push_observations(&obs, &type_mask, &param_use);
             let x = self.rows(&obs);
             let (tm, pu) = self.masks(&type_mask, &param_use, e);
             let heads = self.net.forward(&x);
@@ -359,7 +363,6 @@ impl<N: ActorCritic> Ppo<N> {
             let params_v: Vec<f32> = Vec::try_from(&params.to_device(Device::Cpu).flatten(0, -1)).expect("params");
             let logp_v: Vec<f32> = Vec::try_from(&ev.log_prob.to_device(Device::Cpu)).expect("log_prob");
             let value_v: Vec<f32> = Vec::try_from(&heads.value.to_device(Device::Cpu)).expect("value");
-            self.rollout.push_observations(&obs, &type_mask, &param_use);
             for i in 0..e {
                 self.rollout.push_action(kinds_v[i], &params_v[i * p..(i + 1) * p], logp_v[i], value_v[i]);
             }

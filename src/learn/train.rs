@@ -626,7 +626,7 @@ fn rate_anchor_of_older(c: &Checkpoint, envs: usize) -> RateAnchor {
 /// 22.7 s were system time on 2 048 steps. Raising the threshold and the trim
 /// threshold keeps freed blocks in the heap for reuse (the same run: 1.5 s system
 /// time, 94 → 137 steps/s).
-fn keep_freed_memory() {
+pub fn keep_freed_memory() {
     const ONE_GIB: i32 = 1 << 30;
     // SAFETY: mallopt only sets allocator parameters; it is called before the
     // training allocates and takes plain integers.
@@ -649,7 +649,8 @@ fn risk_ppo_config(o: &TrainOptions) -> PpoConfig {
     }
 }
 
-fn obs_dims(spec: &EnvSpec, shape: &EnvShape) -> ObsDims {
+/// The policy's observation layout for a cell's environment of that shape.
+pub fn obs_dims(spec: &EnvSpec, shape: &EnvShape) -> ObsDims {
     let c = spec.config;
     ObsDims {
         frames: c.frames,
