@@ -8,12 +8,10 @@
 //! values.
 
 use std::path::Path;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use riskrl::cell::Cell;
 use riskrl::env::{EnvConfig, EnvSpec};
-use riskrl::learn::VecEnvironment;
 use riskrl::learn::adam::Adam;
 use riskrl::learn::policy::{FrameEncoder, PolicyConfig, RiskPolicy};
 use riskrl::learn::ppo::{ActorCritic, Heads, ObsBatch};
@@ -42,9 +40,8 @@ fn main() {
     // The layout `riskrl train` gives the example at its defaults (8 frames, 32 × 32 cells).
     let cell = Cell::load(Path::new("examples/workspace-sharing/cell.yaml")).unwrap_or_else(|e| panic!("{e}"));
     let env = EnvConfig { frames: 8, ..EnvConfig::default() };
-    let spec = Arc::new(EnvSpec::new(&cell, env).unwrap_or_else(|e| panic!("{e}")));
-    let shape = RiskVecEnv::new(std::slice::from_ref(&spec), 1, 0).unwrap_or_else(|e| panic!("{e}")).shape();
-    let dims = obs_dims(&spec, &shape);
+    let spec = EnvSpec::new(&cell, env).unwrap_or_else(|e| panic!("{e}"));
+    let dims = obs_dims(&spec, &RiskVecEnv::shape_of(spec.observation_sizes()));
     // `riskrl train`'s default network: `--encoder narrow --layers 1`.
     let config = PolicyConfig { layers: 1, encoder: FrameEncoder::NarrowPatches { patch: 8 }, ..Default::default() };
     let vs = nn::VarStore::new(Device::Cpu);

@@ -44,7 +44,7 @@ impl Adam {
         }
         loss.backward();
         tch::no_grad(|| {
-            let grads: Vec<Option<Tensor>> =
+            let mut grads: Vec<Option<Tensor>> =
                 self.vars.iter().map(|(_, t)| Some(t.grad()).filter(Tensor::defined)).collect();
             // The global norm is the norm of the per-variable norms: one operation per
             // variable rather than a square and a sum.
@@ -60,14 +60,13 @@ impl Adam {
             // In place where libtorch allows it, as PyTorch's own Adam: a step runs these
             // few operations on each of some forty small tensors, and each operation's
             // dispatch costs more than its arithmetic.
-            for (i, grad) in grads.iter().enumerate() {
-                let Some(grad) = grad else { continue };
-                let mut g = grad.shallow_clone();
+            for (i, grad) in grads.iter_mut().enumerate() {
+                let Some(g) = grad else { continue };
                 if scale < 1.0 {
                     let _ = g.g_mul_scalar_(scale);
                 }
                 // Both moments are running means: m ← m + (1 − β₁)(g − m), likewise v of g².
-                let _ = self.m[i].lerp_(&g, 1.0 - self.beta1);
+                let _ = self.m[i].lerp_(g, 1.0 - self.beta1);
                 let _ = self.v[i].lerp_(&g.square(), 1.0 - self.beta2);
                 let mut denom = self.v[i].sqrt();
                 let _ = denom.g_div_scalar_(bias2.sqrt()).g_add_scalar_(self.eps);
