@@ -50,10 +50,9 @@ pub const CONTACT_AREA_RANGE_M2: [f64; 2] = [1e-6, 1.0];
 /// Each action adds a token to the policy's observation and a step to the search.
 pub const MAX_ACTIONS: usize = 256;
 
-/// Most TCP zones (`measures.tcp_zone.max_zones`) and most points of one barrier
-/// (`measures.*.max_points`) a proposer may build: each zone widens every frame's
-/// TCP row of the observation.
-pub const MAX_ZONES: usize = 16;
+/// Most TCP zones (`measures.tcp_zone.max_zones`, `safety_controller.max_zones`) a
+/// proposer may build, and most points of one barrier (`measures.*.max_points`).
+pub use crate::controller::MAX_ZONES;
 pub const MAX_BARRIER_POINTS: usize = 64;
 
 /// The only schema version this build reads.
@@ -685,8 +684,12 @@ pub struct TcpZoneSpec {
 fn d_tz_zones() -> usize {
     2
 }
+/// A zone's limit is searched down to this share of the fastest programmed speed in it:
+/// with a controller's speed tolerance of 50 mm/s on top of the limit, the clamping
+/// limits of the hand (about 0.15 m/s) need limits near 0.1 m/s, under a tenth of a
+/// typical programmed 1.2 m/s.
 fn d_tz_ratio() -> f64 {
-    0.1
+    0.05
 }
 impl Default for TcpZoneSpec {
     fn default() -> Self {
@@ -863,6 +866,9 @@ pub struct CellFile {
     pub cost: crate::cost::CostWeights,
     #[serde(default)]
     pub budget: BudgetSpec,
+    /// The robot's safety controller (`crate::controller`).
+    #[serde(default)]
+    pub safety_controller: crate::controller::SafetyControllerSpec,
 }
 
 /// The floor grid, validated: `nx × ny` square cells of `cell_m`.
@@ -936,6 +942,8 @@ pub struct Cell {
     pub grid: Grid,
     pub waypoints: Waypoints,
     pub components: Vec<Component>,
+    /// The safety controller's figures: the preset with the cell's overrides.
+    pub controller: crate::controller::ControllerProfile,
 }
 
 impl Cell {
@@ -979,7 +987,20 @@ impl Cell {
             return Err(v.err(format!("cost.{key}"), why));
         }
         v.reward(&file.reward)?;
-        Ok(Cell { path: path.to_path_buf(), file, grid, waypoints, components })
+        let controller = crate::controller::ControllerProfile::resolve(&file.safety_controller)
+            .map_err(|(key, msg)| v.err(key, msg))?;
+        Ok(Cell { path: path.to_path_buf(), file, grid, waypoints, components, controller })
+    }
+
+    /// Most TCP zones a measures file may hold: the proposers' design space
+    /// (`measures.tcp_zone.max_zones`) within what the safety controller takes.
+    pub fn max_zones(&self) -> usize {
+        self.file.measures.tcp_zone.max_zones.min(self.controller.max_zones)
+    }
+
+    /// The space a TCP zone may fill.
+    pub fn zone_bounds(&self) -> crate::controller::ZoneBounds {
+        crate::controller::ZoneBounds::of_floor(self.grid.rect())
     }
 
     /// Folder of the cell file.

@@ -146,9 +146,7 @@ impl Cost {
         measures: usize,
         zone_volume_time_m3s: f64,
     ) -> Cost {
-        let ct = crate::risk::cycle_time_s(scene, &after.speed_ratio);
-        let ct0 = crate::risk::cycle_time_s(scene, &vec![1.0; scene.frames()]);
-        let increase = if ct0 > 0.0 { ct / ct0 - 1.0 } else { 0.0 };
+        let increase = after.program.increase();
         let lost = (haa_fraction(scene, before) - haa_fraction(scene, after)).max(0.0);
         Cost::new(weights, increase, lost, measures, zone_volume_time_m3s)
     }

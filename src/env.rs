@@ -9,6 +9,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::cell::{Cell, Grid};
+use crate::controller::fit_zone;
 use crate::cost::Cost;
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_segment_supercover};
@@ -469,7 +470,7 @@ impl Env {
         let complete = self.open_is_complete();
         let zones = self.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count()
             + matches!(self.open, Some(Open::Zone { .. })) as usize;
-        let zones_left = zones < self.spec.cell.file.measures.tcp_zone.max_zones;
+        let zones_left = zones < self.spec.cell.max_zones();
         [complete, complete, complete && zones_left, self.open.is_some() && !self.open_is_full(), complete]
     }
 
@@ -561,7 +562,9 @@ impl Env {
                 let second = second.unwrap_or(first);
                 let lo = [first[0].min(second[0]), first[1].min(second[1]), first[2].min(second[2])];
                 let hi = [first[0].max(second[0]), first[1].max(second[1]), first[2].max(second[2])];
-                Measure::TcpZone(TcpZone { min_m: lo, max_m: hi, active_s: window })
+                // The zone the policy points at, as the safety controller can take it.
+                let zone = TcpZone { min_m: lo, max_m: hi, active_s: window };
+                Measure::TcpZone(fit_zone(&zone, &spec.cell.controller, &spec.cell.zone_bounds()))
             }
         };
         let reject = |env: &mut Env, outcome: &mut Step, count: fn(&mut Rejections) -> &mut u64| {
@@ -581,7 +584,7 @@ impl Env {
         }
         let mut trial = self.measures.clone();
         trial.push(measure);
-        let hints: Vec<f64> = self.applied.zones.iter().map(|z| z.speed_ratio).collect();
+        let hints: Vec<f64> = self.applied.zones.iter().map(|z| z.share()).collect();
         let applied =
             apply_measures_cached(&spec.cell, &spec.scene, &spec.model, &trial, &mut self.floor_cache, &hints);
         let new = trial.len() - 1;

@@ -7,7 +7,8 @@
 //! [`scene`], whose footprints live on [`grids`]. The [`risk`] model assesses the
 //! scene ([`body`], [`contact`], [`access`], [`limits`]) at a frame count the verdict
 //! has converged at ([`convergence`]); [`measures`] are applied and
-//! assessed again; [`cost`] prices them for the user; [`refine`] checks a verdict at
+//! assessed again, TCP zones as the robot's safety [`controller`] can carry them out,
+//! with the program slowed for them and its cycle timed by [`slowed_program`]; [`cost`] prices them for the user; [`refine`] checks a verdict at
 //! finer sampling; [`reasons`] says why each measure is there. The decision process
 //! [`env`] is what the proposers act in: [`propose`] holds the candidate and its
 //! ranking, the trained policy's rollouts (run by [`onnx`]), the cross-entropy search
@@ -23,6 +24,7 @@ pub mod access;
 pub mod body;
 pub mod cell;
 pub mod contact;
+pub mod controller;
 pub mod convergence;
 pub mod cost;
 pub mod env;
@@ -48,6 +50,8 @@ pub mod risk;
 pub mod rng;
 pub mod robot;
 pub mod scene;
+pub mod slowed_program;
 pub mod svg;
 pub mod text;
 pub mod trajectory;
+pub mod zone;

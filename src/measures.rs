@@ -16,12 +16,14 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::cell::{Cell, YamlFile, parse_yaml_strict};
+use crate::controller::{ControllerProfile, ZoneBounds, ZoneSetting, ZoneShape, inner_faces, shape_of};
 use crate::error::InputError;
 use crate::geometry::{FloorPoint, bounding_rect, point_segment_distance};
 use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::limits::iso13855_min_distance;
 use crate::risk::{Assessment, Conditions, FloorCache, RiskModel, assess_cached, frames_at_or_below};
 use crate::scene::{Scene, SweepScratch};
+pub use crate::zone::{TcpZone, ZONE_MAX_HEIGHT_M};
 
 /// A fence along a floor polyline.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -37,28 +39,6 @@ pub struct DetectionBarrier {
     pub points: Vec<FloorPoint>,
     #[serde(rename = "active")]
     pub active_s: [f64; 2],
-}
-
-/// An axis-aligned TCP speed-monitoring zone (m), active during `active` (s) or the
-/// whole cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct TcpZone {
-    #[serde(rename = "min")]
-    pub min_m: [f64; 3],
-    #[serde(rename = "max")]
-    pub max_m: [f64; 3],
-    #[serde(default, rename = "active", skip_serializing_if = "Option::is_none")]
-    pub active_s: Option<[f64; 2]>,
-}
-
-impl TcpZone {
-    pub fn contains(&self, p: &nalgebra::Point3<f64>) -> bool {
-        (0..3).all(|k| p[k] >= self.min_m[k] && p[k] <= self.max_m[k])
-    }
-    pub fn volume_m3(&self) -> f64 {
-        (0..3).map(|k| self.max_m[k] - self.min_m[k]).product()
-    }
 }
 
 /// One prevention measure, as written in a measures file: a map with one key.
@@ -103,10 +83,6 @@ pub struct MeasuresFile {
     pub measures: Vec<Measure>,
 }
 
-/// Highest z a TCP zone may reach: the proposer maps zone corners onto [0, 2.5 m], and
-/// ISO 13857:2019 counts a hazard 2.5 m up as out of reach.
-pub const ZONE_MAX_HEIGHT_M: f64 = 2.5;
-
 /// Most measures one file may hold: a workstation needs a handful, and each light
 /// curtain multiplies the work of an assessment.
 pub const MAX_MEASURES: usize = 64;
@@ -136,19 +112,27 @@ pub fn set_limits(measures: &[Measure], cell: &Cell) -> Result<(), String> {
         return Err(format!("{} measures is over the limit of {MAX_MEASURES} for one file", measures.len()));
     }
     let zones = measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count();
-    let max_zones = cell.file.measures.tcp_zone.max_zones;
+    let max_zones = cell.max_zones();
     if zones > max_zones {
         return Err(format!(
-            "{zones} TCP zones, but the safety controller takes {max_zones} (`measures.tcp_zone.max_zones` of the cell)"
+            "{zones} TCP zones, but the cell allows {max_zones} (`measures.tcp_zone.max_zones` of the cell, and at most `safety_controller.max_zones` = {})",
+            cell.controller.max_zones
         ));
     }
     Ok(())
 }
 
-/// Every measure valid (`validate_measure`) and the set within `set_limits`: what
-/// `load_measures` would accept from a file.
+/// Every measure valid (`validate_measure`), every zone one the safety controller can
+/// carry out, and the set within `set_limits`: what a proposer may put forward.
 pub fn valid_set(measures: &[Measure], cell: &Cell) -> bool {
-    measures.iter().all(|m| validate_measure(m, cell).is_ok()) && set_limits(measures, cell).is_ok()
+    let bounds = cell.zone_bounds();
+    measures.iter().all(|m| {
+        validate_measure(m, cell).is_ok()
+            && match m {
+                Measure::TcpZone(z) => crate::controller::nonconformity(z, &cell.controller, &bounds).is_none(),
+                _ => true,
+            }
+    }) && set_limits(measures, cell).is_ok()
 }
 
 /// Checks one measure against the cell's grid, cycle and device limits; the error is
@@ -238,19 +222,39 @@ impl CurtainStatus {
 #[derive(Debug, Clone, Serialize)]
 pub struct ZoneStatus {
     pub measure: usize,
-    /// The zone's speed ratio SR_z.
-    pub speed_ratio: f64,
-    /// Every contact at the zone's frames is acceptable at that ratio.
+    /// The speed limit to configure on the safety controller, m/s, at each of its
+    /// monitored points (the TCP, and the flange and elbow where it limits them).
+    pub speed_limit_mps: f64,
+    /// The fastest programmed speed of a monitored point where the zone slows the
+    /// program, m/s: the limit is a share of it.
+    pub programmed_peak_mps: f64,
+    /// Every contact at the zone's frames is acceptable at that limit.
     pub feasible: bool,
-    /// The fastest TCP speed in the zone once slowed, m/s: SR_z × the fastest
-    /// programmed TCP speed there. The assessment slows the whole motion in the zone by
-    /// SR_z (a speed override); a bare TCP speed cap at this value would leave slower
-    /// parts of the motion faster than assessed.
-    pub tcp_limit_mps: f64,
-    /// Frames where the zone is active and holds the TCP.
+    /// Frames where the limit is in force and the TCP path, inflated by the position
+    /// tolerance, lies inside the zone: assessed at the limit plus the speed tolerance.
     pub frames: Vec<usize>,
+    /// Frames where the program must keep within the limit: where the controller may
+    /// see the TCP inside the zone while the limit may be in force.
+    pub slowed_frames: Vec<usize>,
+    /// Frames inside the zone as written (the TCP path inside, within the window) that
+    /// the controller's tolerances leave uncredited: the path within the position
+    /// tolerance of a face, or the frame within the switch's transition time.
+    pub uncredited_frames: Vec<usize>,
     /// Volume × active time, m³·s.
     pub volume_time_m3s: f64,
+    /// Why the safety controller cannot carry the zone out, if it cannot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nonconformity: Option<String>,
+    /// What to configure on the safety controller.
+    pub setting: ZoneSetting,
+}
+
+impl ZoneStatus {
+    /// The limit as a share of the fastest programmed speed where it acts: the zone
+    /// search's ladder runs over this share.
+    pub fn share(&self) -> f64 {
+        if self.programmed_peak_mps > 0.0 { self.speed_limit_mps / self.programmed_peak_mps } else { 1.0 }
+    }
 }
 
 /// A fence that the robot would hit.
@@ -312,6 +316,10 @@ impl SweepCache {
         })
     }
 }
+
+/// The lowest speed limit a zone is given, m/s: the millimetre per second that
+/// controllers take limits in.
+const MIN_SPEED_LIMIT_MPS: f64 = 0.001;
 
 /// Steps of the speed-ratio ladder from `min_speed_ratio` to 1: the ratio found is
 /// on the acceptable side, within (1 − min) / 1000 ≤ 0.001 of the exact limit.
@@ -412,25 +420,45 @@ pub fn apply_measures_cached(
         .enumerate()
         .filter_map(|(i, m)| if let Measure::TcpZone(z) = m { Some((i, z)) } else { None })
         .collect();
+    let profile = &cell.controller;
+    let bounds = cell.zone_bounds();
     let holds: Vec<Vec<usize>> =
-        zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_holds(scene, z, t)).collect()).collect();
-    let mut ratios = vec![1.0; zones.len()];
+        zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_holds(scene, profile, &bounds, z, t)).collect()).collect();
+    let slowed: Vec<Vec<usize>> =
+        zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_slows(scene, profile, &bounds, z, t)).collect()).collect();
+    // Each zone's limit is a share of the fastest monitored point where it slows the
+    // program; the search runs over that share.
+    let peaks: Vec<f64> =
+        slowed.iter().map(|f| f.iter().map(|&t| scene.monitored_speed_mps[t]).fold(0.0, f64::max)).collect();
+    let mut shares = vec![1.0; zones.len()];
     let min_ratio = devices.tcp_zone.min_speed_ratio;
+    let tolerance = profile.speed_tolerance_mps;
     // Every try of the search refills the same conditions, which end as the result's.
     let mut conditions = fixed;
-    let evaluate = |ratios: &[f64], footprints: Footprints, sweeps: &mut SweepCache, cond: &mut Conditions| {
+    // The speed a held frame is assessed at: the limit plus the controller's
+    // tolerance, as a ratio of the frame's programmed speed (never above it).
+    let assessed_ratio = |limit: f64, t: usize| {
+        let v = scene.monitored_speed_mps[t];
+        if v > 0.0 { ((limit + tolerance) / v).min(1.0) } else { 1.0 }
+    };
+    // The limit a share gives, rounded down to the millimetre per second a controller
+    // takes (rounding is monotone, so the search's ladder stays ordered), and never
+    // zero, which would stop the program.
+    let limit_of = |z: usize, share: f64| ((share * peaks[z] * 1000.0).floor() / 1000.0).max(MIN_SPEED_LIMIT_MPS);
+    let evaluate = |shares: &[f64], footprints: Footprints, sweeps: &mut SweepCache, cond: &mut Conditions| {
         cond.speed_ratio.fill(1.0);
         for (z, frames) in holds.iter().enumerate() {
             for &t in frames {
-                cond.speed_ratio[t] = f64::min(cond.speed_ratio[t], ratios[z]);
+                cond.speed_ratio[t] = f64::min(cond.speed_ratio[t], assessed_ratio(limit_of(z, shares[z]), t));
             }
         }
         conditions_at(cell, scene, measures, &walls, footprints, sweeps, cond)
     };
-    // Each zone's ratio is the largest step of a fixed ladder on [min, 1] at which its
-    // frames are acceptable: unique for a monotone risk, so a search that starts from
-    // a hint (the ratio before the latest measure) finds what a cold search finds.
-    let ratio_of = |k: usize| min_ratio + (1.0 - min_ratio) * k as f64 / RATIO_STEPS as f64;
+    // Each zone's share is the largest step of a fixed ladder on [min, 1] at which its
+    // frames are acceptable: unique for a risk monotone in the limit (a frame's assessed
+    // ratio only grows with it), so a search that starts from a hint (the share before
+    // the latest measure) finds what a cold search finds.
+    let share_of = |k: usize| min_ratio + (1.0 - min_ratio) * k as f64 / RATIO_STEPS as f64;
     let mut steps: Vec<usize> = (0..zones.len())
         .map(|z| {
             hints
@@ -449,29 +477,40 @@ pub fn apply_measures_cached(
             if holds[z].is_empty() {
                 continue;
             }
-            let mut trial = ratios.clone();
+            let mut trial = shares.clone();
             let mut ok = |k: usize| {
-                trial[z] = ratio_of(k);
+                trial[z] = share_of(k);
                 evaluate(&trial, Footprints::WhereCurtainsJudge, &mut cache.sweeps, &mut conditions);
                 frames_acceptable(scene, model, &conditions, &holds[z], &mut cache.floor)
             };
             let (k, possible) = largest_acceptable_step(steps[z], &mut ok);
             steps[z] = k;
             feasible[z] = possible;
-            changed |= ratio_of(k) != ratios[z];
-            ratios[z] = ratio_of(k);
+            changed |= share_of(k) != shares[z];
+            shares[z] = share_of(k);
         }
         if !changed {
             break;
         }
     }
-    let curtains = evaluate(&ratios, Footprints::All, &mut cache.sweeps, &mut conditions);
+    let curtains = evaluate(&shares, Footprints::All, &mut cache.sweeps, &mut conditions);
+    // The program keeps within each limit wherever its zone may slow it.
+    let mut caps = vec![1.0; n];
+    for (z, frames) in slowed.iter().enumerate() {
+        let limit = limit_of(z, shares[z]);
+        for &t in frames {
+            let v = scene.monitored_speed_mps[t];
+            if v > limit {
+                caps[t] = f64::min(caps[t], limit / v);
+            }
+        }
+    }
+    conditions.program = scene.slowed_program(&caps, profile.joint_acceleration_rad_s2);
     let assessment = assess_cached(scene, model, &conditions, &mut cache.floor);
     let zone_status = zones
         .iter()
         .enumerate()
         .map(|(k, (i, zone))| {
-            let peak = holds[k].iter().map(|&t| scene.tcp_vel[t].norm()).fold(0.0, f64::max);
             let (t0, t1) = (scene.path.start_s(), scene.path.start_s() + scene.path.duration_s());
             let active_s = match zone.active_s {
                 Some([a, b]) => (b.min(t1) - a.max(t0)).max(0.0),
@@ -479,11 +518,17 @@ pub fn apply_measures_cached(
             };
             ZoneStatus {
                 measure: *i,
-                speed_ratio: ratios[k],
+                speed_limit_mps: limit_of(k, shares[k]),
+                programmed_peak_mps: peaks[k],
                 feasible: feasible[k],
-                tcp_limit_mps: ratios[k] * peak,
                 frames: holds[k].clone(),
+                slowed_frames: slowed[k].clone(),
+                uncredited_frames: (0..n)
+                    .filter(|&t| inside_as_written(scene, zone, t) && !holds[k].contains(&t))
+                    .collect(),
                 volume_time_m3s: zone.volume_m3() * active_s,
+                nonconformity: crate::controller::nonconformity(zone, profile, &bounds),
+                setting: ZoneSetting::new(zone, limit_of(k, shares[k]), profile, &bounds),
             }
         })
         .collect();
@@ -491,10 +536,32 @@ pub fn apply_measures_cached(
     Applied { conditions, fences, barrier_hits, curtains, zones: zone_status, assessment }
 }
 
-/// Does `zone` slow frame `t`: active and holding the TCP over the frame's whole
-/// interval (half a frame step either side)? A zone that holds the TCP only at the
-/// frame's instant would leave the robot at full speed for the rest of the interval.
-pub fn zone_holds(scene: &Scene, zone: &TcpZone, t: usize) -> bool {
+/// Does `zone` hold frame `t`: its limit in force over the frame's whole interval
+/// (half a frame step either side) — for a zone switched by a signal, from the
+/// window's start plus the switch's transition time to its end — and the TCP path over
+/// the interval at least the controller's position tolerance inside every face it
+/// monitors? A zone that holds the TCP only at the frame's instant would leave the
+/// robot at full speed for the rest of the interval; one the TCP is only just inside
+/// may be outside as the controller measures it.
+pub fn zone_holds(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone, t: usize) -> bool {
+    let active = match zone.active_s {
+        None => true,
+        Some([a, b]) => {
+            let from = a + profile.switch_transition_s;
+            let (pieces, count) = frame_interval_pieces(scene, t);
+            from < b && pieces[..count].iter().all(|&[lo, hi]| lo >= from - 1e-9 && hi <= b + 1e-9)
+        }
+    };
+    if !active {
+        return false;
+    }
+    let (lo, hi) = monitored_box(zone, profile, bounds, -profile.position_tolerance_m);
+    scene.tcp_over_interval(t).iter().all(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+}
+
+/// Would `zone` hold frame `t` with no tolerance: its window over the frame's interval
+/// and the TCP path inside the box? What an exact controller would credit.
+fn inside_as_written(scene: &Scene, zone: &TcpZone, t: usize) -> bool {
     let active = match zone.active_s {
         None => true,
         Some([a, b]) => {
@@ -503,6 +570,59 @@ pub fn zone_holds(scene: &Scene, zone: &TcpZone, t: usize) -> bool {
         }
     };
     active && scene.tcp_over_interval(t).iter().all(|p| zone.contains(p))
+}
+
+/// Must the program keep within `zone`'s limit over frame `t`: may the limit be in
+/// force at some time of the frame's interval (a switched zone's from its window's
+/// start to its end plus the transition time, as switching off takes as long) while
+/// the controller may see the TCP inside (within the position tolerance outside a
+/// monitored face)? Where the program is faster there, the controller stops the robot.
+pub fn zone_slows(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone, t: usize) -> bool {
+    let active = match zone.active_s {
+        None => true,
+        Some([a, b]) => {
+            let until = b + profile.switch_transition_s;
+            let span = scene.path.duration_s();
+            let (pieces, count) = frame_interval_pieces(scene, t);
+            let overlaps = |lo: f64, hi: f64, a: f64, b: f64| lo <= b + 1e-9 && hi >= a - 1e-9;
+            pieces[..count].iter().any(|&[lo, hi]| {
+                overlaps(lo, hi, a, until) || (scene.cycle && overlaps(lo, hi, a - span, until - span))
+            })
+        }
+    };
+    if !active {
+        return false;
+    }
+    let (lo, hi) = monitored_box(zone, profile, bounds, profile.position_tolerance_m);
+    scene.tcp_over_interval(t).iter().any(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+}
+
+/// The zone grown by `margin` (shrunk for a negative one) on every face the controller
+/// monitors: all six of a box, only the plane of a zone it takes as a half-space (the
+/// faces on the cell's bounds are no planes of it).
+fn monitored_box(
+    zone: &TcpZone,
+    profile: &ControllerProfile,
+    bounds: &ZoneBounds,
+    margin: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let planes_only = !profile.allows(ZoneShape::Box)
+        || (shape_of(zone, bounds) == ZoneShape::HalfSpace && profile.allows(ZoneShape::HalfSpace));
+    let (mut lo, mut hi) = (zone.min_m, zone.max_m);
+    let inner = inner_faces(zone, bounds);
+    for k in 0..3 {
+        if !planes_only || inner.contains(&(k, false)) {
+            lo[k] -= margin;
+        } else {
+            lo[k] = f64::NEG_INFINITY;
+        }
+        if !planes_only || inner.contains(&(k, true)) {
+            hi[k] += margin;
+        } else {
+            hi[k] = f64::INFINITY;
+        }
+    }
+    (lo, hi)
 }
 
 /// Frame `t`'s interval, half a frame step either side, as one or two pieces of the
@@ -712,7 +832,7 @@ pub fn quick_refusal(
             let held = |t: usize| {
                 std::iter::once(t)
                     .chain(scene.neighbour_frames(t))
-                    .any(|u| existing.iter().any(|m| matches!(m, Measure::TcpZone(z) if zone_holds(scene, z, u))))
+                    .any(|u| existing.iter().any(|m| matches!(m, Measure::TcpZone(z) if zone_holds(scene, &cell.controller, &cell.zone_bounds(), z, u))))
             };
             let judged: Vec<usize> =
                 (0..scene.frames()).filter(|&t| in_window(Some(b.active_s), scene.times_s[t]) && !held(t)).collect();
@@ -873,10 +993,10 @@ impl Applied {
         let bad_zones: Vec<String> = self
             .zones
             .iter()
-            .filter(|z| !z.feasible || z.speed_ratio < min_speed_ratio)
+            .filter(|z| !z.feasible || z.share() < min_speed_ratio)
             .map(|z| {
                 format!(
-                    "measure {}: no speed ratio down to {min_speed_ratio} makes every contact in the zone acceptable",
+                    "measure {}: no speed limit down to {min_speed_ratio} of the fastest programmed speed in the zone makes every contact there acceptable",
                     z.measure + 1
                 )
             })
@@ -930,7 +1050,7 @@ impl Applied {
                 bad_zones.is_empty(),
                 if bad_zones.is_empty() {
                     format!(
-                        "{} ({zones} holding the TCP); every speed ratio at or above {min_speed_ratio}",
+                        "{} ({zones} holding the TCP); every speed limit at or above {min_speed_ratio} of the fastest programmed speed in its zone",
                         crate::text::count(self.zones.len(), "zone", "zones")
                     )
                 } else {
@@ -938,7 +1058,28 @@ impl Applied {
                 },
             )
         };
-        vec![curtains_check, fences_check, zones_check]
+        let unconforming: Vec<String> = self
+            .zones
+            .iter()
+            .filter_map(|z| z.nonconformity.as_ref().map(|why| format!("measure {}: {why}", z.measure + 1)))
+            .collect();
+        let conform_check = if self.zones.is_empty() {
+            Check::not_applicable("zones_within_controller", "no TCP speed zones among the measures")
+        } else {
+            Check::new(
+                "zones_within_controller",
+                unconforming.is_empty(),
+                if unconforming.is_empty() {
+                    format!(
+                        "the safety controller can monitor {}",
+                        if self.zones.len() == 1 { "the zone" } else { "every zone" }
+                    )
+                } else {
+                    unconforming.join("; ")
+                },
+            )
+        };
+        vec![curtains_check, fences_check, zones_check, conform_check]
     }
 
     /// Σ over zones of volume × active time, m³·s.

@@ -22,7 +22,7 @@ use crate::refine::RefinedCheck;
 use crate::report::{
     HazardEntry, Report, Summary, floor_share, margin_text, measure_rows, permissible_text, speed_against_limit,
 };
-use crate::risk::{AVOIDABLE_SPEED_MPS, Assessment, Conditions, RiskModel, cycle_time_s};
+use crate::risk::{AVOIDABLE_SPEED_MPS, Assessment, Conditions, RiskModel};
 use crate::robot::Robot;
 use crate::scene::Scene;
 use crate::text::{count, fixed, shown_path, signed};
@@ -231,7 +231,7 @@ pub fn render(input: &RecordInput) -> String {
     header(&mut md, provenance);
     scope(&mut md, cell, scene);
     if let Some((list, _)) = measures {
-        measures_section(&mut md, report, list, proposer);
+        measures_section(&mut md, report, cell, list, proposer);
     }
     md.push_str("## Hazards without measures\n\n");
     md.push_str("Hazard identification and risk estimation of the cell as designed. Each row is one hazard (a person's body region in an area, a robot link, a contact type) at its worst frame: the contact type, speed, limit, factors and reason all come from that frame. Runs are the spans of the cycle where the contact is possible.\n\n");
@@ -308,7 +308,7 @@ fn scope(md: &mut String, cell: &Cell, scene: &Scene) {
     md.push_str("- **Life-cycle phases not covered** (ISO 12100:2010, 5.4): transport, assembly and installation, commissioning, setting, teaching and programming (manual modes), process changeover, cleaning, fault finding and maintenance, decommissioning and dismantling. Assess them separately.\n\n");
 }
 
-fn measures_section(md: &mut String, report: &Report, list: &[Measure], proposer: Option<&str>) {
+fn measures_section(md: &mut String, report: &Report, cell: &Cell, list: &[Measure], proposer: Option<&str>) {
     md.push_str("## Measures\n\n");
     if let Some(lines) = proposer {
         md.push_str("Proposed by `riskrl propose`, not read from a file: write them with `--out FILE` and file the record of `riskrl verify` on that file.\n\n");
@@ -322,7 +322,11 @@ fn measures_section(md: &mut String, report: &Report, list: &[Measure], proposer
         let _ = writeln!(md, "| {} | {} | {} | {} |", i + 1, m.kind, cell_text(&m.place), cell_text(&m.result));
     }
     if list.iter().any(|m| matches!(m, Measure::TcpZone(_))) {
-        md.push_str("\nA TCP zone's share applies to the whole motion (every joint, every link) while the TCP is in the zone, as a speed override does; the TCP speed it gives is for information. Configured as a bare TCP speed cap at that value, the zone would leave the slower parts of the motion faster than assessed.\n");
+        let _ = writeln!(
+            md,
+            "\nEach TCP zone is a speed limit configured on the robot's {}; the risk in a zone is assessed at that limit plus the controller's speed tolerance, at the frames where the TCP path lies at least the position tolerance inside it and the limit is certainly in force. The program must keep within each limit wherever the controller may see the TCP in the zone; the cycle time counts its slowing down before and speeding up after at the joint acceleration above.",
+            cell.controller.describe()
+        );
     }
     md.push('\n');
 }
@@ -658,7 +662,7 @@ fn sampling(md: &mut String, cell: &Cell, scene: &Scene, model: &RiskModel) {
     md.push_str("### Sampling\n\n");
     let reach = BodyRegion::ALL.iter().map(|r| model.body.get(*r).reach_m()).fold(f64::INFINITY, f64::min);
     let peak = scene.point_vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let cycle = cycle_time_s(scene, &vec![1.0; scene.frames()]);
+    let cycle = scene.path.duration_s();
     let needed = (cycle * peak / reach - 1e-9).ceil().max(1.0) as usize;
     let frames = scene.frames();
     let _ = writeln!(
@@ -757,7 +761,7 @@ fn safety_functions(md: &mut String, input: &RecordInput) {
         md,
         "| speed limiting | robot | no point of the robot moves faster than assessed (the program's speeds{}) | | |",
         if input.measures.is_some_and(|(l, _)| l.iter().any(|m| matches!(m, Measure::TcpZone(_)))) {
-            ", times the zones' shares"
+            "; in the zones, at most the configured limit plus the controller's speed tolerance at its monitored points"
         } else {
             ""
         }
@@ -775,11 +779,12 @@ fn safety_functions(md: &mut String, input: &RecordInput) {
         let k = i + 1;
         let _ = match m {
             Measure::TcpZone(_) => {
-                let share = applied.zones.iter().find(|z| z.measure == i).map(|z| fixed(z.speed_ratio * 100.0, 1));
+                let setting = applied.zones.iter().find(|z| z.measure == i).map(|z| z.setting.describe());
                 writeln!(
                     md,
-                    "| safety-rated TCP position monitoring and reduced speed | {k} | while the TCP is in the zone, the whole motion at {} % of the programmed speed | | |",
-                    share.unwrap_or_else(|| "?".into())
+                    "| safety-rated position monitoring and speed limiting ({}) | {k} | {} | | |",
+                    input.cell.controller.preset.name(),
+                    cell_text(&setting.unwrap_or_else(|| "?".into()))
                 )
             }
             Measure::DetectionBarrier(b) => writeln!(

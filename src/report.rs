@@ -10,7 +10,7 @@ use crate::cost::Cost;
 use crate::grids::BitGrid;
 use crate::limits::ContactType;
 use crate::measures::{Applied, Measure, MeasureEntry, ZoneStatus};
-use crate::risk::{Assessment, Check, Conditions, RiskModel, cycle_time_s};
+use crate::risk::{Assessment, Check, Conditions, RiskModel};
 use crate::scene::Scene;
 use crate::text::{count, fixed, signed};
 
@@ -195,8 +195,7 @@ impl Report {
         ];
         checks.extend(extra_checks);
         let haa_fraction = crate::cost::haa_fraction(scene, a);
-        let ct = cycle_time_s(scene, &a.speed_ratio);
-        let ct0 = cycle_time_s(scene, &vec![1.0; scene.frames()]);
+        let ct = a.program.cycle_time_s;
         let accepted = checks.iter().all(|c| c.passed);
         Report {
             cell: cell.file.name.clone(),
@@ -208,12 +207,12 @@ impl Report {
                 accepted,
                 haa_fraction,
                 cycle_time: ct,
-                cycle_time_increase: if ct0 > 0.0 { ct / ct0 - 1.0 } else { 0.0 },
+                cycle_time_increase: a.program.increase(),
                 tcp_volume_time,
             },
             before: None,
             cost: None,
-            notes: assessment_notes(scene, model, a, &hazards),
+            notes: assessment_notes(scene, model, a, &hazards, cell.controller.joint_acceleration_rad_s2),
             hazards,
             measures: Vec::new(),
             checks,
@@ -230,7 +229,13 @@ impl Report {
 
 /// The notes every report carries: the rule for biomechanical limits, the timeline of
 /// hazard times when the robot is slowed, and the scene's and risk model's warnings.
-fn assessment_notes(scene: &Scene, model: &RiskModel, a: &Assessment, hazards: &[HazardEntry]) -> Vec<String> {
+fn assessment_notes(
+    scene: &Scene,
+    model: &RiskModel,
+    a: &Assessment,
+    hazards: &[HazardEntry],
+    joint_acceleration_rad_s2: f64,
+) -> Vec<String> {
     let over = hazards.iter().filter(|h| h.over_limit).count();
     let mut notes = vec![match model.limits_rule {
         BiomechanicalLimits::Enforce => format!(
@@ -243,11 +248,13 @@ fn assessment_notes(scene: &Scene, model: &RiskModel, a: &Assessment, hazards: &
             count(over, "hazard is", "hazards are")
         ),
     }];
-    if a.speed_ratio.iter().any(|&r| r < 1.0) {
+    if a.program.slowest() < 1.0 {
         notes.push(format!(
-            "Hazard times are on the programmed timeline (the unslowed program's frame times); the slowed cycle takes {:.3} s instead of {:.3} s.",
-            cycle_time_s(scene, &a.speed_ratio),
-            cycle_time_s(scene, &vec![1.0; scene.frames()])
+            "Hazard times are on the programmed timeline (the unslowed program's frame times); the slowed cycle, with its slowing down before each zone and speeding up after it at {} rad/s², takes {:.3} s instead of {:.3} s ({:.3} s were the speed changed in no time).",
+            crate::text::fixed(joint_acceleration_rad_s2, 2),
+            a.program.cycle_time_s,
+            scene.path.duration_s(),
+            a.program.instant_cycle_time_s
         ));
     }
     notes.extend(scene.warnings.iter().cloned());
@@ -382,19 +389,25 @@ pub fn floor_share(haa_fraction: f64) -> String {
     format!("{} % of the floor not covered by components", fixed(haa_fraction * 100.0, 1))
 }
 
-/// What to configure for a TCP zone: the share of the programmed speed for the whole
-/// motion while the TCP is in it, with the resulting TCP speed as information. The
-/// assessment slows every point by the share; a bare TCP speed cap at the resulting
-/// speed would leave slower parts of the motion faster than assessed.
+/// What to configure for a TCP zone: the zone in the controller's terms, its speed
+/// limit at the monitored points and its trigger.
 pub fn zone_setting(z: &ZoneStatus) -> String {
+    let uncredited = if z.uncredited_frames.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; {} with the TCP inside the zone as written {} not credited (the path within the position tolerance of a face, or the limits not yet in force after the switch)",
+            count(z.uncredited_frames.len(), "frame", "frames"),
+            if z.uncredited_frames.len() == 1 { "is" } else { "are" }
+        )
+    };
     if z.frames.is_empty() {
-        return "never holds the TCP".into();
+        return format!("never holds the TCP as the safety controller sees it{uncredited}; {}", z.setting.describe());
     }
     format!(
-        "run the motion at {} % of the programmed speed while the TCP is in the zone (TCP then ≤ {} m/s: information, not a cap to configure){}",
-        fixed(z.speed_ratio * 100.0, 1),
-        fixed(z.tcp_limit_mps, 3),
-        if z.feasible { "" } else { " — NO share makes the contacts acceptable" }
+        "{}{uncredited}{}",
+        z.setting.describe(),
+        if z.feasible { "" } else { " — NO limit makes the contacts acceptable" }
     )
 }
 

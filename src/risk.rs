@@ -18,6 +18,7 @@ use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_polygon_centers};
 use crate::limits::{ContactType, PermissibleSpeed, effective_robot_mass_kg, permissible_speed};
 use crate::scene::{MIN_HAZARD_SPEED_MPS, Scene};
+use crate::slowed_program::SlowedProgram;
 
 /// The default risk matrix, rows Se 4, 3, 2, 1 and columns Cl 3–4, 5–7, 8–10, 11–13,
 /// 14–15: the IEC 62061 / ISO/TR 14121-2 hybrid method with "no measure" → 1,
@@ -455,8 +456,11 @@ fn never_accessible_warnings(
 pub struct Conditions {
     /// Cells people cannot stand in, per frame (components, barriers, effective DBs).
     pub blocked: Vec<BitGrid>,
-    /// Speed ratio SR_t per frame (1 = programmed speed).
+    /// Speed ratio SR_t per frame at which the risk is assessed (1 = programmed
+    /// speed): what the zones' limits guarantee, their tolerance included.
     pub speed_ratio: Vec<f64>,
+    /// The program as slowed for the zones, ramps included: its cycle time.
+    pub program: SlowedProgram,
     /// Stop time T_s per frame at that speed, s.
     pub stop_time_s: Vec<f64>,
     /// Stopping robot occupancy per frame at that speed (SRO) where light curtains
@@ -495,6 +499,7 @@ impl Conditions {
         Conditions {
             blocked: vec![scene.wc.clone(); n],
             speed_ratio: vec![1.0; n],
+            program: scene.programmed(),
             stop_time_s: scene.stop_time_s.clone(),
             sro: None,
             surfaces,
@@ -636,7 +641,10 @@ pub struct Assessment {
     pub frame_max_level: Vec<u8>,
     /// MHAA cells not accessible: (mandatory index, frame) pairs.
     pub mhaa_blocked: Vec<(usize, usize)>,
+    /// The speed ratio each frame was assessed at.
     pub speed_ratio: Vec<f64>,
+    /// The slowed program the assessment belongs to.
+    pub program: SlowedProgram,
 }
 
 /// Per-frame partial results, merged after the parallel loop.
@@ -1163,6 +1171,7 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
         frame_max_level,
         mhaa_blocked,
         speed_ratio: cond.speed_ratio.clone(),
+        program: cond.program.clone(),
     }
 }
 
@@ -1406,18 +1415,6 @@ fn floor_distance_ahead(
         (Some(x), Some(y)) => Some(x.min(y)),
         (x, y) => x.or(y),
     }
-}
-
-/// The cycle time CT = Σ_t Δt / SR_t, s. For an open path the end frames count half
-/// (trapezoidal), so that CT equals the duration at full speed.
-pub fn cycle_time_s(scene: &Scene, speed_ratio: &[f64]) -> f64 {
-    let n = scene.frames();
-    (0..n)
-        .map(|t| {
-            let w = if !scene.cycle && (t == 0 || t == n - 1) { 0.5 } else { 1.0 };
-            w * scene.frame_dt_s / speed_ratio[t]
-        })
-        .sum()
 }
 
 /// One pass/fail check of the report (the check ids are listed in the README).

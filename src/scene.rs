@@ -14,6 +14,7 @@ use crate::kinematics::{JointMap, Tcp, link_poses, pose_from_spec};
 use crate::mesh::TriMesh;
 use crate::rng::SplitMix64;
 use crate::robot::{JointKind, Robot};
+use crate::slowed_program::SlowedProgram;
 use crate::trajectory::JointPath;
 
 /// Robot points slower than this cannot strike or clamp (docs/risk-model.md §4), m/s.
@@ -159,6 +160,10 @@ pub struct Scene {
     pub point_vel_other: Vec<Vector3<f64>>,
     pub tcp_pos: Vec<Point3<f64>>,
     pub tcp_vel: Vec<Vector3<f64>>,
+    /// The fastest of the points whose speed the safety controller limits (the TCP,
+    /// and the flange and elbow where its profile says so) per frame, m/s: a zone's
+    /// speed limit acts on this.
+    pub monitored_speed_mps: Vec<f64>,
     /// Stop time T_s per frame at full speed, s.
     pub stop_time_s: Vec<f64>,
     pub footprint: FootprintCloud,
@@ -277,6 +282,8 @@ impl Scene {
         let tcp = Tcp { link: tcp_link, offset_m: Vector3::from(spec.tcp.xyz_m) };
         let tcp_pos: Vec<Point3<f64>> = (0..n_frames).map(|t| tcp.position(&link_pose[t * nl..(t + 1) * nl])).collect();
         let (tcp_vel, _) = one_sided_differences(&tcp_pos, 1, n_frames, frame_dt_s, &neighbours);
+        let monitored_speed_mps =
+            monitored_speeds(cell, &robot, &link_pose, &tcp_vel, tcp_link, frame_dt_s, &neighbours, &mut warnings)?;
 
         let stopping = StoppingModel::for_cell(&robot, cell);
         let footprint = footprint_cloud(&robot, grid.cell_m / 2.0, &mut warnings);
@@ -302,6 +309,7 @@ impl Scene {
             point_vel_other,
             tcp_pos,
             tcp_vel,
+            monitored_speed_mps,
             stop_time_s: vec![0.0; n_frames],
             footprint,
             wc,
@@ -515,6 +523,28 @@ impl Scene {
         })
     }
 
+    /// Each frame's interval in programmed time, s: a frame step, half of one at the
+    /// ends of an open path, so that the intervals add up to the path's duration.
+    pub fn interval_lengths_s(&self) -> Vec<f64> {
+        let n = self.frames();
+        (0..n)
+            .map(|t| if !self.cycle && (t == 0 || t + 1 == n) { 0.5 * self.frame_dt_s } else { self.frame_dt_s })
+            .collect()
+    }
+
+    /// The program slowed to at most `caps[t]` of its speed over each frame's interval,
+    /// changing speed at `joint_acceleration_rad_s2` at most ([`SlowedProgram`]).
+    pub fn slowed_program(&self, caps: &[f64], joint_acceleration_rad_s2: f64) -> SlowedProgram {
+        let fastest: Vec<f64> =
+            (0..self.frames()).map(|t| self.qdot_at(t).iter().fold(0.0f64, |m, v| m.max(v.abs()))).collect();
+        SlowedProgram::new(caps, &fastest, &self.interval_lengths_s(), self.cycle, joint_acceleration_rad_s2)
+    }
+
+    /// The program as written.
+    pub fn programmed(&self) -> SlowedProgram {
+        SlowedProgram::programmed(&self.interval_lengths_s(), self.cycle)
+    }
+
     /// TCP positions over frame `t`'s interval.
     pub fn tcp_over_interval(&self, t: usize) -> &[Point3<f64>] {
         &self.tcp_interval[self.tcp_interval_start[t]..self.tcp_interval_start[t + 1]]
@@ -657,6 +687,55 @@ fn one_sided_differences(
         },
     );
     (larger, smaller)
+}
+
+/// The fastest monitored point per frame (see [`Scene::monitored_speed_mps`]): the TCP,
+/// the origin of its link (the flange) and of the elbow link, as the profile lists them.
+#[allow(clippy::too_many_arguments)]
+fn monitored_speeds(
+    cell: &Cell,
+    robot: &Robot,
+    link_pose: &[Isometry3<f64>],
+    tcp_vel: &[Vector3<f64>],
+    tcp_link: usize,
+    dt: f64,
+    neighbours: &(dyn Fn(usize) -> (Option<usize>, Option<usize>) + Sync),
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f64>, InputError> {
+    use crate::controller::MonitoredPoint;
+    let profile = &cell.controller;
+    let frames = tcp_vel.len();
+    let nl = robot.links.len();
+    let mut links = Vec::new();
+    for point in &profile.monitored_points {
+        match point {
+            MonitoredPoint::Tcp => {}
+            MonitoredPoint::Flange => links.push(tcp_link),
+            MonitoredPoint::Elbow => match &profile.elbow_link {
+                Some(name) => links.push(robot.link_index(name).ok_or_else(|| {
+                    InputError::new(
+                        &cell.path,
+                        "safety_controller.elbow_link",
+                        format!("the robot has no link `{name}`"),
+                    )
+                })?),
+                None => warnings.push(format!(
+                    "the safety controller `{}` also limits the elbow's speed; name the elbow's link in `safety_controller.elbow_link` so that the slowed program keeps the elbow within the limit too (riskrl now slows for the other points only)",
+                    profile.preset.name()
+                )),
+            },
+        }
+    }
+    let mut speed: Vec<f64> = tcp_vel.iter().map(|v| v.norm()).collect();
+    for link in links {
+        let origin: Vec<Point3<f64>> =
+            (0..frames).map(|t| Point3::from(link_pose[t * nl + link].translation.vector)).collect();
+        let (vel, _) = one_sided_differences(&origin, 1, frames, dt, neighbours);
+        for (s, v) in speed.iter_mut().zip(&vel) {
+            *s = s.max(v.norm());
+        }
+    }
+    Ok(speed)
 }
 
 /// The frames before and after `t` among `frames`: round the ends in a cycle, none

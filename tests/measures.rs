@@ -36,9 +36,10 @@ fn shipped_measures_are_verified() {
         for c in v["checks"].as_array().unwrap() {
             assert_eq!(c["passed"], true, "{name}: {c}");
         }
-        assert_eq!(v["checks"].as_array().unwrap().len(), 5);
+        assert_eq!(v["checks"].as_array().unwrap().len(), 6);
         let zone = v["measures"].as_array().unwrap().iter().find_map(|m| m.get("zone")).expect("a zone");
-        assert!(zone["tcp_limit_mps"].as_f64().unwrap() > 0.0);
+        assert!(zone["speed_limit_mps"].as_f64().unwrap() > 0.0);
+        assert!(zone["setting"]["speed_limit_mps"] == zone["speed_limit_mps"]);
     }
 }
 

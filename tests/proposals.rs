@@ -29,17 +29,17 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
     (code, String::from_utf8_lossy(&stdout).into_owned(), stderr)
 }
 
-/// Two zones that `verify` accepted at the cell's 40 frames and that fail at 80 (found
-/// by a local search that had only `verify` as its oracle). At 160 and 320 frames they
-/// are accepted again: the failure at 80 is the sampling of the zone's hold (half a
-/// frame step either side), not the measures. The frames double until the verdict
-/// settles, so `verify` reports the count it settled at and the refined check, at twice
-/// that, holds.
+/// Two zones that `verify` accepted at the cell's 40 frames and that failed at 80 (found
+/// by a local search that had only `verify` as its oracle) before zones were judged as
+/// the safety controller carries them out. With the controller's 40 mm position
+/// tolerance they hold fewer frames, and the file is refused at 40 and at 80 frames
+/// alike: the verdict settles at the first count whose double agrees, and the report
+/// says which frames the tolerance leaves uncredited.
 #[test]
-fn a_verdict_that_flips_at_twice_the_frames_is_assessed_until_it_settles() {
+fn a_file_accepted_only_by_sampling_is_refused_once_the_tolerance_counts() {
     let cell = example("workspace-sharing").to_string_lossy().into_owned();
     let m = fixture("ws-fails-at-twice-the-frames.measures.yaml");
-    let (code, stdout, stderr) = run(&["verify", &cell, "--measures", &m, "--refine", "--format", "json"]);
+    let (code, stdout, stderr) = run(&["verify", &cell, "--measures", &m, "--format", "json"]);
     let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let trials: Vec<(u64, bool)> = json["frames"]["trials"]
         .as_array()
@@ -47,13 +47,16 @@ fn a_verdict_that_flips_at_twice_the_frames_is_assessed_until_it_settles() {
         .iter()
         .map(|t| (t["frames"].as_u64().unwrap(), t["accepted"].as_bool().unwrap()))
         .collect();
-    assert_eq!(trials, [(40, true), (80, false), (160, true), (320, true)], "{stderr}");
-    assert_eq!(json["frames"]["used"], 160);
-    assert_eq!(json["summary"]["accepted"], true);
-    assert_eq!(json["refined"]["holds"], true);
-    let frames = json["refined"]["verdicts"].as_array().unwrap().iter().find(|v| v["refinement"] == "frames").unwrap();
-    assert_eq!((frames["frames"].as_u64(), frames["accepted"].as_bool()), (Some(320), Some(true)));
-    assert_eq!(code, Some(0));
+    assert_eq!(trials, [(40, false), (80, false)], "{stderr}");
+    assert_eq!(json["summary"]["accepted"], false);
+    let uncredited: usize = json["measures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|m| m["zone"]["uncredited_frames"].as_array().map(Vec::len))
+        .sum();
+    assert!(uncredited > 0, "the tolerance takes frames from the zones");
+    assert_eq!(code, Some(1));
     // The engineer's own file holds at every refinement.
     let own = common::examples().join("workspace-sharing/measures.yaml").to_string_lossy().into_owned();
     let (code, stdout, _) = run(&["verify", &cell, "--measures", &own, "--refine"]);

@@ -222,7 +222,7 @@ fn record_has_scope_verification_and_sign_off() {
     assert!(md.contains("### Margins to the limits"));
     assert!(md.contains("### Force and pressure measurements to make"));
     assert!(md.contains("### Safety functions the result relies on"));
-    assert!(md.contains("| safety-rated TCP position monitoring and reduced speed | 1 |"));
+    assert!(md.contains("| safety-rated position monitoring and speed limiting (generic) | 1 | configure box"));
     assert!(md.contains("| assessed by | | | |"));
 }
 
@@ -260,19 +260,21 @@ fn every_hazard_row_is_one_frames_facts() {
 #[test]
 fn a_thin_margin_shows_its_digits() {
     let table = verify("direct-collaboration", "table");
-    assert!(table.contains("0.1548 / 0.1552"), "{table}");
+    assert!(table.contains("0.1550 / 0.1552"), "{table}");
     let md = verify("direct-collaboration", "md");
-    assert!(md.contains("| `operator_side/hand/gripper/crushing` | clamping | 0.1548 / 0.1552 | 0.24 % |"));
-    assert!(md.contains("1 (ρ 0.9976)"), "ρ next to a class bound keeps its digits");
+    assert!(md.contains("| `operator_side/hand/gripper/crushing` | clamping | 0.1550 / 0.1552 | 0.16 % |"));
+    assert!(md.contains("1 (ρ 0.9984)"), "ρ next to a class bound keeps its digits");
 }
 
 #[test]
 fn zone_rows_say_what_to_configure() {
     for name in EXAMPLES {
         for text in [verify(name, "table"), verify(name, "md")] {
-            assert!(!text.contains("TCP at most"), "{name}: the TCP speed reads as a cap");
-            assert!(text.contains("of the programmed speed while the TCP is in the zone"), "{name}");
-            assert!(text.contains("information, not a cap to configure"), "{name}");
+            // A limit to configure on the safety controller, not a share of the program.
+            assert!(!text.contains("of the programmed speed while the TCP is in the zone"), "{name}");
+            assert!(text.contains("configure box x"), "{name}");
+            assert!(text.contains("mm/s at the TCP, whenever the TCP is inside"), "{name}");
+            assert!(text.contains("at least 40 mm inside"), "{name}: the tolerance it was judged with");
         }
     }
 }

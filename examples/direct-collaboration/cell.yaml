@@ -107,7 +107,7 @@ measures:
   max_actions: 16               # actions per episode
   physical_barrier: { height: 1.4, max_points: 6, thickness: 0.05 }          # fence: m, polyline points, m
   detection_barrier: { response_time: 0.03, resolution: 0.03, switching_time: 0.0, max_points: 4, iso13855: "2010" }  # light curtain: s, m, s
-  tcp_zone: { max_zones: 2, min_speed_ratio: 0.1 }                           # speed-monitoring boxes
+  tcp_zone: { max_zones: 2, min_speed_ratio: 0.05 }                          # speed-monitoring boxes
 
 # Reward weights of the decision process (the defaults, see the README).
 reward: { alpha_po: 5.0, cost: 0.1, success_bonus: 1.0, invalid_penalty: 0.1 }

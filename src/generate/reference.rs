@@ -98,8 +98,9 @@ pub(super) fn build(planted: &Planted, cell: &Cell, scene: &Scene, baseline: &Re
             let frames = hand_over_frames(scene, baseline, times[*place_row])?;
             let (first, last) = (frames[0], frames[frames.len() - 1]);
             let half = scene.frame_dt_s / 2.0;
-            let window =
-                [floor_ms(scene.times_s[first] - half).max(t0), ceil_ms(scene.times_s[last] + half).min(t_end)];
+            // Switched on early enough for its limits to be in force by the first frame.
+            let on = scene.times_s[first] - half - cell.controller.switch_transition_s;
+            let window = [floor_ms(on).max(t0), ceil_ms(scene.times_s[last] + half).min(t_end)];
             let zone =
                 tcp_box(cell, frames.iter().flat_map(|&t| scene.tcp_over_interval(t).iter().copied()), Some(window));
             Ok(Reference {
@@ -197,8 +198,9 @@ fn path_tcp(scene: &Scene, from_s: f64, to_s: f64) -> Vec<nalgebra::Point3<f64>>
         .collect()
 }
 
-/// The box round `points` with [`ZONE_MARGIN_M`], in whole mm outwards, within the
-/// grid and 0 to 2.5 m up.
+/// The box round `points` with [`ZONE_MARGIN_M`] beyond the safety controller's
+/// position tolerance, in whole mm outwards, within the grid and 0 to 2.5 m up, as the
+/// controller can take it.
 fn tcp_box(
     cell: &Cell,
     points: impl IntoIterator<Item = nalgebra::Point3<f64>>,
@@ -214,9 +216,10 @@ fn tcp_box(
     let g = cell.grid.rect();
     let floor = [g.min[0], g.min[1], 0.0];
     let ceiling = [g.max[0], g.max[1], ZONE_MAX_HEIGHT_M];
-    let min_m = std::array::from_fn(|k| floor_mm(lo[k] - ZONE_MARGIN_M).max(floor[k]));
-    let max_m = std::array::from_fn(|k| ceil_mm(hi[k] + ZONE_MARGIN_M).min(ceiling[k]));
-    TcpZone { min_m, max_m, active_s }
+    let margin = ZONE_MARGIN_M + cell.controller.position_tolerance_m;
+    let min_m = std::array::from_fn(|k| floor_mm(lo[k] - margin).max(floor[k]));
+    let max_m = std::array::from_fn(|k| ceil_mm(hi[k] + margin).min(ceiling[k]));
+    crate::controller::fit_zone(&TcpZone { min_m, max_m, active_s }, &cell.controller, &cell.zone_bounds())
 }
 
 fn floor_mm(v: f64) -> f64 {

@@ -48,12 +48,12 @@ impl Judge for PolicyJudge<'_> {
             return None;
         }
         let (cost, ok, applied) = self.spec.judge(measures, &mut self.caches[0], &self.hints[0]);
-        self.hints[0] = applied.zones.iter().map(|z| z.speed_ratio).collect();
+        self.hints[0] = applied.zones.iter().map(|z| z.share()).collect();
         if !ok {
             return None;
         }
         let (_, ok, applied) = self.finer.judge(measures, &mut self.caches[1], &self.hints[1]);
-        self.hints[1] = applied.zones.iter().map(|z| z.speed_ratio).collect();
+        self.hints[1] = applied.zones.iter().map(|z| z.share()).collect();
         if !ok {
             return None;
         }
@@ -86,14 +86,14 @@ impl<'a> CellJudge<'a> {
             return None;
         }
         let applied = apply_measures_cached(&a.cell, &a.scene, &a.model, measures, &mut self.caches[0], &self.hints[0]);
-        self.hints[0] = applied.zones.iter().map(|z| z.speed_ratio).collect();
+        self.hints[0] = applied.zones.iter().map(|z| z.share()).collect();
         let report = Report::with_measures(&a.cell, &a.scene, &a.model, measures, &applied, &a.before);
         if !report.summary.accepted {
             return None;
         }
         let f = self.finer;
         let applied = apply_measures_cached(&f.cell, &f.scene, &f.model, measures, &mut self.caches[1], &self.hints[1]);
-        self.hints[1] = applied.zones.iter().map(|z| z.speed_ratio).collect();
+        self.hints[1] = applied.zones.iter().map(|z| z.share()).collect();
         let fine = Report::with_measures(&f.cell, &f.scene, &f.model, measures, &applied, &f.before);
         fine.summary.accepted.then_some(report)
     }

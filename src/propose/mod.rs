@@ -774,7 +774,8 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
         bounds: Bounds {
             floor: assessed.cell.grid.rect(),
             cycle_s: [assessed.scene.path.start_s(), assessed.scene.path.start_s() + assessed.scene.path.duration_s()],
-            max_zones: assessed.cell.file.measures.tcp_zone.max_zones,
+            max_zones: assessed.cell.max_zones(),
+            length_step_m: assessed.cell.controller.position_tolerance_m,
         },
         deadline,
         polish_moves: options.polish_moves,

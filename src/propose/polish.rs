@@ -37,6 +37,9 @@ pub struct Bounds {
     pub cycle_s: [f64; 2],
     /// Most TCP zones the safety controller takes.
     pub max_zones: usize,
+    /// Smallest length step, m: the safety controller's position tolerance, as no
+    /// finer move changes what it can tell apart (at least [`MIN_LENGTH_STEP_M`]).
+    pub length_step_m: f64,
 }
 
 /// Steps of the moves, as shares of what each move scales with; each tried until no
@@ -169,8 +172,10 @@ pub fn moves(measures: &[Measure], scale: f64, bounds: &Bounds) -> Vec<Vec<Measu
     out
 }
 
-fn length_step(share: f64) -> f64 {
-    share.max(MIN_LENGTH_STEP_M)
+/// A move's length: `share` of what it scales with, at least `min_m` and
+/// [`MIN_LENGTH_STEP_M`].
+fn length_step(share: f64, min_m: f64) -> f64 {
+    share.max(min_m).max(MIN_LENGTH_STEP_M)
 }
 
 fn cycle_length(bounds: &Bounds) -> f64 {
@@ -185,7 +190,7 @@ fn zone_moves(z: &TcpZone, scale: f64, bounds: &Bounds) -> Vec<TcpZone> {
     let mut out = Vec::new();
     for outward in [false, true] {
         for axis in 0..3 {
-            let step = length_step(scale * (z.max_m[axis] - z.min_m[axis]));
+            let step = length_step(scale * (z.max_m[axis] - z.min_m[axis]), bounds.length_step_m);
             let mut a = *z;
             a.min_m[axis] = if outward { (z.min_m[axis] - step).max(lo[axis]) } else { z.min_m[axis] + step };
             let mut b = *z;
@@ -221,7 +226,7 @@ fn zone_splits(z: &TcpZone, scale: f64, bounds: &Bounds) -> Vec<(TcpZone, TcpZon
     let mut out = Vec::new();
     let axis = if z.max_m[0] - z.min_m[0] >= z.max_m[1] - z.min_m[1] { 0 } else { 1 };
     let (a0, a1) = (z.min_m[axis], z.max_m[axis]);
-    let (mid, gap) = ((a0 + a1) / 2.0, length_step(scale * (a1 - a0)) / 2.0);
+    let (mid, gap) = ((a0 + a1) / 2.0, length_step(scale * (a1 - a0), bounds.length_step_m) / 2.0);
     if mid - gap > a0 && mid + gap < a1 {
         let (mut left, mut right) = (*z, *z);
         left.max_m[axis] = mid - gap;
@@ -243,7 +248,7 @@ fn zone_splits(z: &TcpZone, scale: f64, bounds: &Bounds) -> Vec<(TcpZone, TcpZon
 /// extent, within the grid.
 fn polyline_moves(points: &[FloorPoint], scale: f64, bounds: &Bounds) -> Vec<Vec<FloorPoint>> {
     let f = &bounds.floor;
-    let steps = [length_step(scale * (f.max[0] - f.min[0])), length_step(scale * (f.max[1] - f.min[1]))];
+    let steps = [length_step(scale * (f.max[0] - f.min[0]), 0.0), length_step(scale * (f.max[1] - f.min[1]), 0.0)];
     let clamp = |p: FloorPoint| [p[0].clamp(f.min[0], f.max[0]), p[1].clamp(f.min[1], f.max[1])];
     let shifts = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]];
     let mut out = Vec::new();
@@ -272,7 +277,12 @@ mod tests {
     use crate::cost::CostWeights;
 
     fn bounds() -> Bounds {
-        Bounds { floor: FloorRect { min: [0.0, 0.0], max: [2.0, 2.0] }, cycle_s: [0.0, 10.0], max_zones: 2 }
+        Bounds {
+            floor: FloorRect { min: [0.0, 0.0], max: [2.0, 2.0] },
+            cycle_s: [0.0, 10.0],
+            max_zones: 2,
+            length_step_m: 0.005,
+        }
     }
 
     fn zone(min_m: [f64; 3], max_m: [f64; 3], active_s: Option<[f64; 2]>) -> Measure {
