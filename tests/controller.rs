@@ -209,3 +209,36 @@ fn an_exact_controller_credits_what_a_tolerant_one_does_not() {
     }
     assert!(fewer, "the engineer's table zone has frames within 40 mm of its faces");
 }
+
+/// The zone search relies on risk being monotone in the limit: the assessed speed of a
+/// held frame only grows with it. Then the largest acceptable step of the ladder is
+/// unique, and a search started from any hint finds the one a cold search finds; a risk
+/// that were not monotone would let the hints end on different steps.
+#[test]
+fn the_limit_found_does_not_depend_on_where_the_search_starts() {
+    use riskrl::measures::{EvaluationCache, apply_measures_cached};
+    for name in ["workspace-sharing", "direct-collaboration"] {
+        let (cell, scene, model) = example(name);
+        let zones = [
+            Measure::TcpZone(TcpZone { min_m: [0.0, -0.6, 0.5], max_m: [1.0, 0.6, 1.3], active_s: None }),
+            Measure::TcpZone(TcpZone { min_m: [-1.0, -0.4, 0.6], max_m: [0.2, 1.0, 1.6], active_s: None }),
+        ];
+        let cold = apply_measures(&cell, &scene, &model, &zones);
+        let limits = |a: &riskrl::measures::Applied| a.zones.iter().map(|z| z.speed_limit_mps).collect::<Vec<_>>();
+        for hint in [0.05, 0.2, 0.5, 0.9, 1.0] {
+            let warm =
+                apply_measures_cached(&cell, &scene, &model, &zones, &mut EvaluationCache::default(), &[hint, hint]);
+            assert_eq!(limits(&warm), limits(&cold), "{name}: started from {hint}");
+            assert_eq!(warm.assessment.speed_ratio, cold.assessment.speed_ratio, "{name}: started from {hint}");
+        }
+        // And a lower limit never raises a risk: with a larger speed tolerance the
+        // limit found is no higher.
+        let loose = with_controller(name, "{ speed_tolerance: 0.1 }").unwrap();
+        let loose_scene = Scene::build(&loose).unwrap();
+        let loose_model = RiskModel::new(&loose, &loose_scene).unwrap();
+        let tolerant = apply_measures(&loose, &loose_scene, &loose_model, &zones);
+        for (a, b) in limits(&tolerant).iter().zip(limits(&cold)) {
+            assert!(*a <= b + 1e-12, "{name}: a looser controller got a higher limit ({a} > {b})");
+        }
+    }
+}
