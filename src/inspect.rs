@@ -119,6 +119,8 @@ pub fn render_tables(cell: &Cell, scene: &Scene, report: &Inspection) -> String 
     t.add_row(vec!["effective mass m_R = M/2 + m_L".to_string(), format!("{:.3} kg", report.robot.effective_mass)]);
     t.add_row(vec!["surface points".to_string(), format!("{} (seed {})", report.robot.surface_points, spec.seed)]);
     t.add_row(vec!["TCP".to_string(), format!("{} + {:?} m", spec.tcp.link, spec.tcp.xyz_m)]);
+    // The profile every TCP zone is judged by (docs/risk-model.md §10.4).
+    t.add_row(vec!["safety controller".to_string(), cell.controller.describe()]);
     out.push_str(&format!("{t}\n"));
 
     let mut t = table(&["Joint", "type", "limits", "velocity limit (rad/s)", "peak speed (rad/s)", "use"]);

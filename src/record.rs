@@ -463,6 +463,11 @@ fn assumptions(md: &mut String, input: &RecordInput) {
         fixed(r.payload_kg, 3),
         fixed(r.contact_area_m2 * 1e4, 2)
     );
+    let _ = writeln!(
+        md,
+        "- The robot's {} (`safety_controller`; the preset's figures and their sources: riskrl's docs/risk-model.md §10.4). Every TCP zone is judged by it.",
+        cell_text(&cell.controller.describe())
+    );
     let comments = crate::cell::read_small_file(&cell.path, "cell file")
         .map(|text| StoppingComments::of(&text))
         .unwrap_or_default();
