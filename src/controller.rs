@@ -526,15 +526,7 @@ impl ZoneSetting {
         let place = match (&self.plane, self.shape) {
             (Some(p), _) => format!("safety plane {} = {} m, limits {} it", p.axis, fixed(p.at_m, 3), p.inside),
             (None, ZoneShape::HalfSpace) => "the whole cell".to_string(),
-            (None, ZoneShape::Box) => format!(
-                "box x {}…{}, y {}…{}, z {}…{} m",
-                fixed(self.min_m[0], 3),
-                fixed(self.max_m[0], 3),
-                fixed(self.min_m[1], 3),
-                fixed(self.max_m[1], 3),
-                fixed(self.min_m[2], 3),
-                fixed(self.max_m[2], 3)
-            ),
+            (None, ZoneShape::Box) => format!("box {}", crate::text::box_extent(&self.min_m, &self.max_m, 3)),
         };
         let points: Vec<&str> = self.monitored_points.iter().map(|p| p.name()).collect();
         let trigger = match self.trigger {
@@ -639,6 +631,9 @@ mod tests {
         let fine = zone([0.0, 0.0, 0.0], [0.3, 0.3, 0.3]);
         assert_eq!(fit_zone(&fine, &generic, &bounds()), fine);
         let ws = TcpZone { active_s: Some([1.0, 2.0]), ..fine };
+        // Where no zone is switched, the window goes: the zone holds whenever the TCP is in it.
+        let none = ControllerProfile { switched_zones: SwitchedZones::None, ..generic.clone() };
+        assert_eq!(fit_zone(&ws, &none, &bounds()), fine);
         let spread = fit_zone(&ws, &ur, &bounds());
         assert_eq!((spread.min_m, spread.max_m, spread.active_s), (bounds().min_m, bounds().max_m, Some([1.0, 2.0])));
     }

@@ -460,13 +460,8 @@ pub fn measure_rows(r: &Report) -> Vec<MeasureRow> {
             Measure::TcpZone(z) => MeasureRow {
                 kind: "TCP speed zone",
                 place: format!(
-                    "x {}…{}, y {}…{}, z {}…{} m{}",
-                    fixed(z.min_m[0], 2),
-                    fixed(z.max_m[0], 2),
-                    fixed(z.min_m[1], 2),
-                    fixed(z.max_m[1], 2),
-                    fixed(z.min_m[2], 2),
-                    fixed(z.max_m[2], 2),
+                    "{}{}",
+                    crate::text::box_extent(&z.min_m, &z.max_m, 2),
                     z.active_s.map(|w| format!(" during {:.2}–{:.2} s", w[0], w[1])).unwrap_or_default()
                 ),
                 result: m.zone.as_ref().map(zone_setting).unwrap_or_default(),

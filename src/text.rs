@@ -157,6 +157,19 @@ impl Formatter for RoundingFormatter<'_> {
     }
 }
 
+/// An axis-aligned box as reports print it: "x a…b, y c…d, z e…f m" with `decimals`.
+pub fn box_extent(min_m: &[f64; 3], max_m: &[f64; 3], decimals: usize) -> String {
+    format!(
+        "x {}…{}, y {}…{}, z {}…{} m",
+        fixed(min_m[0], decimals),
+        fixed(max_m[0], decimals),
+        fixed(min_m[1], decimals),
+        fixed(max_m[1], decimals),
+        fixed(min_m[2], decimals),
+        fixed(max_m[2], decimals)
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
