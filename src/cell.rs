@@ -739,6 +739,37 @@ pub struct RewardSpec {
     pub success_bonus: f64,
     #[serde(default = "d_invalid_penalty")]
     pub invalid_penalty: f64,
+    /// The reward's keys before its cost-priced form (schema 1 as first documented):
+    /// read so that such files still load, not used; the cell warns about each.
+    #[serde(default)]
+    pub beta: Option<f64>,
+    #[serde(default)]
+    pub alpha_haa: Option<f64>,
+    #[serde(default)]
+    pub alpha_ct: Option<f64>,
+    #[serde(default)]
+    pub alpha_v: Option<f64>,
+}
+
+impl RewardSpec {
+    /// A warning for each key of the earlier reward the file still sets, naming what
+    /// replaced it.
+    pub fn retired_keys(&self) -> Vec<String> {
+        [
+            ("beta", self.beta, "the cost's weight `reward.cost` with the cell's `cost:` weights"),
+            ("alpha_haa", self.alpha_haa, "the floor lost, priced by `cost.floor`"),
+            ("alpha_ct", self.alpha_ct, "the cycle-time increase, priced by `cost.cycle_time`"),
+            ("alpha_v", self.alpha_v, "the zones' volume × time, priced by `cost.zone_volume_time`"),
+        ]
+        .into_iter()
+        .filter(|(_, value, _)| value.is_some())
+        .map(|(key, _, by)| {
+            format!(
+                "`reward.{key}` is no longer read (the reward now prices the cost: {by}); remove it from the cell file"
+            )
+        })
+        .collect()
+    }
 }
 fn d_alpha_po() -> f64 {
     5.0
@@ -759,6 +790,10 @@ impl Default for RewardSpec {
             cost: d_reward_cost(),
             success_bonus: d_success_bonus(),
             invalid_penalty: d_invalid_penalty(),
+            beta: None,
+            alpha_haa: None,
+            alpha_ct: None,
+            alpha_v: None,
         }
     }
 }
@@ -944,6 +979,9 @@ pub struct Cell {
     pub components: Vec<Component>,
     /// The safety controller's figures: the preset with the cell's overrides.
     pub controller: crate::controller::ControllerProfile,
+    /// What the reader of any report on this cell should know about the file itself
+    /// (keys an earlier riskrl read that this one ignores).
+    pub warnings: Vec<String>,
 }
 
 impl Cell {
@@ -989,7 +1027,8 @@ impl Cell {
         v.reward(&file.reward)?;
         let controller = crate::controller::ControllerProfile::resolve(&file.safety_controller)
             .map_err(|(key, msg)| v.err(key, msg))?;
-        Ok(Cell { path: path.to_path_buf(), file, grid, waypoints, components, controller })
+        let warnings = file.reward.retired_keys();
+        Ok(Cell { path: path.to_path_buf(), file, grid, waypoints, components, controller, warnings })
     }
 
     /// Most TCP zones a measures file may hold: the proposers' design space

@@ -221,7 +221,8 @@ impl Scene {
     /// Builds the scene of `cell` with an already loaded robot.
     pub fn from_robot(cell: &Cell, robot: Robot) -> Result<Scene, InputError> {
         let spec = &cell.file.robot;
-        let mut warnings = robot.warnings.clone();
+        let mut warnings = cell.warnings.clone();
+        warnings.extend(robot.warnings.iter().cloned());
         let joint_map = JointMap::for_cell(&robot, cell);
         let path = JointPath::new(&cell.waypoints, cell.file.trajectory.interpolation);
         check_limits(&robot, cell, &joint_map, &path, &mut warnings)?;

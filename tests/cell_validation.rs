@@ -403,3 +403,29 @@ fn resource_products_and_absurd_stopping_are_refused_quickly() {
     let err = riskrl::risk::RiskModel::new(&cell, &scene).expect_err("refused");
     assert_eq!(err.key, "mandatory_access[0].polygon");
 }
+
+/// A schema-1 cell in the reward's first documented form (`beta`, `alpha_haa`,
+/// `alpha_ct`, `alpha_v`) still loads and is assessed; each retired key is named in the
+/// report's notes with what replaced it.
+#[test]
+fn a_cell_with_the_first_reward_keys_still_loads_and_says_what_replaced_them() {
+    let dir = common::examples().join("workspace-sharing");
+    let text = std::fs::read_to_string(dir.join("cell.yaml")).unwrap();
+    let old = "reward: { beta: 0.1, alpha_po: 5.0, alpha_haa: 5.0, alpha_ct: 1.0, alpha_v: 1.0, success_bonus: 1.0, invalid_penalty: 0.1 }";
+    let line = text.lines().find(|l| l.starts_with("reward:")).expect("the example's reward line");
+    let urdf = common::examples().join("robots/arm6/arm6.urdf");
+    let text = text.replace(line, old).replace("../robots/arm6/arm6.urdf", &urdf.to_string_lossy());
+    let path = common::scratch_dir("old-reward").join("cell.yaml");
+    std::fs::write(&path, text).unwrap();
+    let cell = Cell::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_riskrl")).args(["assess", "--format", "json"]).arg(&path).output().unwrap();
+    assert_eq!(cell.warnings.len(), 4, "{:?}", cell.warnings);
+    assert!(cell.warnings[0].contains("`reward.beta` is no longer read") && cell.warnings[0].contains("`reward.cost`"));
+    assert_eq!(out.status.code(), Some(1), "assessed (the example needs measures)");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let notes: Vec<&str> = v["notes"].as_array().unwrap().iter().filter_map(|n| n.as_str()).collect();
+    for key in ["beta", "alpha_haa", "alpha_ct", "alpha_v"] {
+        assert!(notes.iter().any(|n| n.contains(&format!("`reward.{key}` is no longer read"))), "{key}: {notes:?}");
+    }
+}

@@ -135,7 +135,9 @@ fn cases() -> Vec<Case> {
             edit(&cell, reward, "reward: { success_bonus: -1 }"),
             &["reward.success_bonus", "lies in"],
         ),
-        cell_case("a reward key of the old schema", edit(&cell, reward, "reward: { beta: 0.1 }"), &["reward", "beta"]),
+        // The first reward form's keys still load (tests/cell_validation.rs), but only
+        // as numbers.
+        cell_case("an old reward key that is no number", edit(&cell, reward, "reward: { beta: high }"), &["reward.beta"]),
         // Item 1: measure windows must lie within the cycle [0, 7.2] s.
         measures_case(
             "zone window starting before the cycle",
