@@ -137,7 +137,11 @@ fn cases() -> Vec<Case> {
         ),
         // The first reward form's keys still load (tests/cell_validation.rs), but only
         // as numbers.
-        cell_case("an old reward key that is no number", edit(&cell, reward, "reward: { beta: high }"), &["reward.beta"]),
+        cell_case(
+            "an old reward key that is no number",
+            edit(&cell, reward, "reward: { beta: high }"),
+            &["reward.beta"],
+        ),
         // Item 1: measure windows must lie within the cycle [0, 7.2] s.
         measures_case(
             "zone window starting before the cycle",
