@@ -81,6 +81,7 @@ impl CostWeights {
     /// # Errors
     /// An unknown key, a value that is not a number, or weights `invalid` refuses.
     pub fn with_overrides(mut self, text: &str) -> Result<CostWeights, String> {
+        let mut seen: Vec<&str> = Vec::new();
         for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let (key, value) =
                 pair.split_once('=').ok_or_else(|| format!("`{pair}` is not KEY=VALUE (e.g. cycle_time=1,floor=2)"))?;
@@ -97,6 +98,11 @@ impl CostWeights {
                     ));
                 }
             };
+            // A key given twice would silently take the last value.
+            if seen.contains(&key.trim()) {
+                return Err(format!("`{}` is given twice; give each weight once", key.trim()));
+            }
+            seen.push(key.trim());
             *slot = value;
         }
         match self.invalid() {
@@ -209,6 +215,7 @@ mod tests {
         assert!(CostWeights::default().with_overrides("speed=1").unwrap_err().contains("unknown cost weight"));
         assert!(CostWeights::default().with_overrides("floor=x").unwrap_err().contains("not a number"));
         assert!(CostWeights::default().with_overrides("floor").unwrap_err().contains("KEY=VALUE"));
+        assert!(CostWeights::default().with_overrides("floor=1,floor=2").unwrap_err().contains("given twice"));
         assert!(CostWeights::default().with_overrides("floor=1e308").unwrap_err().contains("lies in"));
         assert!(CostWeights::default().with_overrides("floor=-1").unwrap_err().contains("lies in"));
         assert!(CostWeights::default().with_overrides("floor=NaN").unwrap_err().contains("lies in"));
