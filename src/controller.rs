@@ -345,6 +345,14 @@ pub fn shape_of(zone: &TcpZone, bounds: &ZoneBounds) -> ZoneShape {
     if inner_faces(zone, bounds).len() <= 1 { ZoneShape::HalfSpace } else { ZoneShape::Box }
 }
 
+/// How the controller monitors `zone`: as a box where it takes boxes and the zone has
+/// more than one face inside the cell (or it takes no half-spaces), else as the
+/// half-space of its one plane (no plane: the whole cell).
+pub fn monitored_shape(zone: &TcpZone, profile: &ControllerProfile, bounds: &ZoneBounds) -> ZoneShape {
+    let boxed = shape_of(zone, bounds) == ZoneShape::Box || !profile.allows(ZoneShape::HalfSpace);
+    if profile.allows(ZoneShape::Box) && boxed { ZoneShape::Box } else { ZoneShape::HalfSpace }
+}
+
 /// Why the controller cannot carry out `zone`, if it cannot: an edge below the smallest,
 /// a shape it does not monitor, a window where it switches no zones, or a switched zone
 /// short of the whole cell where a signal switches the whole robot.
@@ -490,11 +498,7 @@ impl ZoneSetting {
     pub fn new(zone: &TcpZone, speed_limit_mps: f64, profile: &ControllerProfile, bounds: &ZoneBounds) -> ZoneSetting {
         const AXES: [&str; 3] = ["x", "y", "z"];
         let inner = inner_faces(zone, bounds);
-        let shape = if profile.allows(ZoneShape::Box) && (inner.len() > 1 || !profile.allows(ZoneShape::HalfSpace)) {
-            ZoneShape::Box
-        } else {
-            ZoneShape::HalfSpace
-        };
+        let shape = monitored_shape(zone, profile, bounds);
         let plane = match (shape, inner.as_slice()) {
             (ZoneShape::HalfSpace, [(axis, upper)]) => Some(Plane {
                 axis: AXES[*axis],

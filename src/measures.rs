@@ -16,7 +16,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::cell::{Cell, YamlFile, parse_yaml_strict};
-use crate::controller::{ControllerProfile, ZoneBounds, ZoneSetting, ZoneShape, inner_faces, shape_of};
+use crate::controller::{ControllerProfile, ZoneBounds, ZoneSetting, ZoneShape, inner_faces, monitored_shape};
 use crate::error::InputError;
 use crate::geometry::{FloorPoint, bounding_rect, point_segment_distance};
 use crate::grids::{BitGrid, rasterize_segment_supercover};
@@ -495,9 +495,9 @@ pub fn apply_measures_cached(
     }
     let curtains = evaluate(&shares, Footprints::All, &mut cache.sweeps, &mut conditions);
     // The program keeps within each limit wherever its zone may slow it.
+    let limits: Vec<f64> = (0..zones.len()).map(|z| limit_of(z, shares[z])).collect();
     let mut caps = vec![1.0; n];
-    for (z, frames) in slowed.iter().enumerate() {
-        let limit = limit_of(z, shares[z]);
+    for (frames, &limit) in slowed.iter().zip(&limits) {
         for &t in frames {
             let v = scene.monitored_speed_mps[t];
             if v > limit {
@@ -518,17 +518,17 @@ pub fn apply_measures_cached(
             };
             ZoneStatus {
                 measure: *i,
-                speed_limit_mps: limit_of(k, shares[k]),
+                speed_limit_mps: limits[k],
                 programmed_peak_mps: peaks[k],
                 feasible: feasible[k],
                 frames: holds[k].clone(),
                 slowed_frames: slowed[k].clone(),
                 uncredited_frames: (0..n)
-                    .filter(|&t| inside_as_written(scene, zone, t) && !holds[k].contains(&t))
+                    .filter(|&t| holds[k].binary_search(&t).is_err() && inside_as_written(scene, zone, t))
                     .collect(),
                 volume_time_m3s: zone.volume_m3() * active_s,
                 nonconformity: crate::controller::nonconformity(zone, profile, &bounds),
-                setting: ZoneSetting::new(zone, limit_of(k, shares[k]), profile, &bounds),
+                setting: ZoneSetting::new(zone, limits[k], profile, &bounds),
             }
         })
         .collect();
@@ -544,32 +544,23 @@ pub fn apply_measures_cached(
 /// robot at full speed for the rest of the interval; one the TCP is only just inside
 /// may be outside as the controller measures it.
 pub fn zone_holds(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone, t: usize) -> bool {
-    let active = match zone.active_s {
-        None => true,
-        Some([a, b]) => {
-            let from = a + profile.switch_transition_s;
-            let (pieces, count) = frame_interval_pieces(scene, t);
-            from < b && pieces[..count].iter().all(|&[lo, hi]| lo >= from - 1e-9 && hi <= b + 1e-9)
-        }
-    };
-    if !active {
-        return false;
-    }
-    let (lo, hi) = monitored_box(zone, profile, bounds, -profile.position_tolerance_m);
-    scene.tcp_over_interval(t).iter().all(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+    let active = zone.active_s.is_none_or(|[a, b]| interval_within(scene, t, a + profile.switch_transition_s, b));
+    let inside = monitored_box(zone, profile, bounds, -profile.position_tolerance_m);
+    active && scene.tcp_over_interval(t).iter().all(|p| inside.contains(p))
 }
 
 /// Would `zone` hold frame `t` with no tolerance: its window over the frame's interval
 /// and the TCP path inside the box? What an exact controller would credit.
 fn inside_as_written(scene: &Scene, zone: &TcpZone, t: usize) -> bool {
-    let active = match zone.active_s {
-        None => true,
-        Some([a, b]) => {
-            let (pieces, count) = frame_interval_pieces(scene, t);
-            pieces[..count].iter().all(|&[lo, hi]| lo >= a - 1e-9 && hi <= b + 1e-9)
-        }
-    };
+    let active = zone.active_s.is_none_or(|[a, b]| interval_within(scene, t, a, b));
     active && scene.tcp_over_interval(t).iter().all(|p| zone.contains(p))
+}
+
+/// Does frame `t`'s whole interval lie within [`from`, `to`] (s, ±1e-9)? Never for an
+/// empty span.
+fn interval_within(scene: &Scene, t: usize, from: f64, to: f64) -> bool {
+    let (pieces, count) = frame_interval_pieces(scene, t);
+    from < to && pieces[..count].iter().all(|&[lo, hi]| lo >= from - 1e-9 && hi <= to + 1e-9)
 }
 
 /// Must the program keep within `zone`'s limit over frame `t`: may the limit be in
@@ -593,36 +584,23 @@ pub fn zone_slows(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBound
     if !active {
         return false;
     }
-    let (lo, hi) = monitored_box(zone, profile, bounds, profile.position_tolerance_m);
-    scene.tcp_over_interval(t).iter().any(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+    let near = monitored_box(zone, profile, bounds, profile.position_tolerance_m);
+    scene.tcp_over_interval(t).iter().any(|p| near.contains(p))
 }
 
 /// The zone grown by `margin` (shrunk for a negative one) on every face the controller
 /// monitors: all six of a box, only the plane of a zone it takes as a half-space (the
-/// faces on the cell's bounds are no planes of it).
-fn monitored_box(
-    zone: &TcpZone,
-    profile: &ControllerProfile,
-    bounds: &ZoneBounds,
-    margin: f64,
-) -> ([f64; 3], [f64; 3]) {
-    let planes_only = !profile.allows(ZoneShape::Box)
-        || (shape_of(zone, bounds) == ZoneShape::HalfSpace && profile.allows(ZoneShape::HalfSpace));
-    let (mut lo, mut hi) = (zone.min_m, zone.max_m);
+/// faces on the cell's bounds are no planes of it, and bound nothing).
+fn monitored_box(zone: &TcpZone, profile: &ControllerProfile, bounds: &ZoneBounds, margin: f64) -> TcpZone {
+    let planes_only = monitored_shape(zone, profile, bounds) == ZoneShape::HalfSpace;
     let inner = inner_faces(zone, bounds);
+    let mut grown = TcpZone { active_s: None, ..*zone };
     for k in 0..3 {
-        if !planes_only || inner.contains(&(k, false)) {
-            lo[k] -= margin;
-        } else {
-            lo[k] = f64::NEG_INFINITY;
-        }
-        if !planes_only || inner.contains(&(k, true)) {
-            hi[k] += margin;
-        } else {
-            hi[k] = f64::INFINITY;
-        }
+        let monitored = |upper: bool| !planes_only || inner.contains(&(k, upper));
+        grown.min_m[k] = if monitored(false) { zone.min_m[k] - margin } else { f64::NEG_INFINITY };
+        grown.max_m[k] = if monitored(true) { zone.max_m[k] + margin } else { f64::INFINITY };
     }
-    (lo, hi)
+    grown
 }
 
 /// Frame `t`'s interval, half a frame step either side, as one or two pieces of the
@@ -829,10 +807,13 @@ pub fn quick_refusal(
         Measure::DetectionBarrier(b) => {
             // A zone may slow the robot at a frame or its neighbours, which shortens
             // the stopping footprints the curtain is judged against there.
+            let bounds = cell.zone_bounds();
             let held = |t: usize| {
-                std::iter::once(t)
-                    .chain(scene.neighbour_frames(t))
-                    .any(|u| existing.iter().any(|m| matches!(m, Measure::TcpZone(z) if zone_holds(scene, &cell.controller, &cell.zone_bounds(), z, u))))
+                std::iter::once(t).chain(scene.neighbour_frames(t)).any(|u| {
+                    existing
+                        .iter()
+                        .any(|m| matches!(m, Measure::TcpZone(z) if zone_holds(scene, &cell.controller, &bounds, z, u)))
+                })
             };
             let judged: Vec<usize> =
                 (0..scene.frames()).filter(|&t| in_window(Some(b.active_s), scene.times_s[t]) && !held(t)).collect();
