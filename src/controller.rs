@@ -419,7 +419,8 @@ pub fn fit_zone(zone: &TcpZone, profile: &ControllerProfile, bounds: &ZoneBounds
     }
     if !profile.allows(ZoneShape::Box) && shape_of(&z, bounds) == ZoneShape::Box {
         let half_space = |(axis, upper): (usize, bool)| {
-            let mut h = TcpZone { min_m: bounds.min_m, max_m: bounds.max_m, active_s: z.active_s };
+            let mut h =
+                TcpZone { min_m: bounds.min_m, max_m: bounds.max_m, active_s: z.active_s, speed_limit_mps: None };
             if upper {
                 h.max_m[axis] = z.max_m[axis];
             } else {
@@ -560,7 +561,7 @@ mod tests {
     }
 
     fn zone(min_m: [f64; 3], max_m: [f64; 3]) -> TcpZone {
-        TcpZone { min_m, max_m, active_s: None }
+        TcpZone { min_m, max_m, active_s: None, speed_limit_mps: None }
     }
 
     #[test]

@@ -22,7 +22,7 @@ use crate::robot::Robot;
 use crate::scene::Scene;
 
 /// What must not change when the frames double.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone)]
 pub struct Verdict {
     pub accepted: bool,
     pub max_risk: u8,
@@ -31,16 +31,45 @@ pub struct Verdict {
     /// often split a run in two where the contact lapses for a frame, which changes no
     /// hazard's rating, so runs are not counted.
     pub unacceptable: BTreeSet<String>,
+    /// The highest speed over permissible speed among the unacceptable hazards (none
+    /// without one that has a permissible speed): how tight the interval bounds are
+    /// where the verdict is decided. Finer frames shrink the bounds; where this still
+    /// falls by more than [`TIGHT_SHARE`], the count is not yet where they are tight.
+    pub worst_excess: Option<f64>,
 }
+
+/// How much the worst excess may still change between a count and its finer count
+/// for the bounds to count as tight there.
+pub const TIGHT_SHARE: f64 = 0.02;
 
 impl Verdict {
     pub fn of(report: &Report) -> Verdict {
         let acceptable = report.summary.acceptable_level;
+        let unacceptable = report.hazards.iter().filter(|h| h.risk > acceptable);
         Verdict {
             accepted: report.summary.accepted,
             max_risk: report.summary.max_risk,
-            unacceptable: report.hazards.iter().filter(|h| h.risk > acceptable).map(|h| h.id.clone()).collect(),
+            unacceptable: unacceptable.clone().map(|h| h.id.clone()).collect(),
+            worst_excess: unacceptable
+                .filter_map(|h| h.permissible_mps.map(|p| h.speed_mps / p))
+                .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r)))),
         }
+    }
+}
+
+impl PartialEq for Verdict {
+    /// The same verdict, maximum risk and unacceptable hazards, and the worst excess
+    /// within [`TIGHT_SHARE`].
+    fn eq(&self, other: &Verdict) -> bool {
+        let excess = match (self.worst_excess, other.worst_excess) {
+            (None, None) => true,
+            (Some(a), Some(b)) => (a - b).abs() <= TIGHT_SHARE * a.max(b),
+            _ => false,
+        };
+        self.accepted == other.accepted
+            && self.max_risk == other.max_risk
+            && self.unacceptable == other.unacceptable
+            && excess
     }
 }
 
@@ -68,6 +97,9 @@ pub struct FrameCount {
     pub stopped_by: Option<String>,
     /// Every count assessed, in order.
     pub trials: Vec<FrameTrial>,
+    /// The count that halves every interval of `used` (twice the frames of a cycle,
+    /// 2N − 1 of an open path): the one it was checked against, or would have been.
+    pub finer: usize,
 }
 
 impl FrameCount {
@@ -75,32 +107,33 @@ impl FrameCount {
     pub fn note(&self) -> String {
         let counts: Vec<String> = self.trials.iter().map(|t| t.frames.to_string()).collect();
         let tried = counts.join(", ");
+        let accepted = self.trials.last().is_some_and(|t| t.accepted && t.frames == self.used);
         match &self.stopped_by {
+            None if accepted => format!(
+                "frames: {} (the cell file asks for {}, a minimum; assessed at {tried}): accepted with every frame's \
+                 interval bounded, so accepted at any finer sampling",
+                self.used, self.requested
+            ),
             None if self.used == self.requested => format!(
                 "frames: {} as the cell file asks; at {} frames the verdict, the maximum risk and the unacceptable \
                  hazards are the same",
-                self.used,
-                2 * self.used
+                self.used, self.finer
             ),
             None => format!(
                 "frames: {} (the cell file asks for {}, a minimum): the verdict changed up to {} frames and is the \
                  same at {}; assessed at {tried}",
-                self.used,
-                self.requested,
-                self.used,
-                2 * self.used
+                self.used, self.requested, self.used, self.finer
             ),
             Some(key) if self.trials.len() == 1 => format!(
                 "frames: {} — NOT CHECKED at {} frames: `{key}` allows no more; the verdict may depend on how \
                  finely the motion is sampled",
-                self.used,
-                2 * self.used
+                self.used, self.finer
             ),
             Some(key) => format!(
                 "frames: {} — NOT CONVERGED: the verdict still changed between {} and {} frames and `{key}` stops \
                  the doubling; the verdict may depend on how finely the motion is sampled (assessed at {tried})",
                 self.used,
-                self.used / 2,
+                self.trials[self.trials.len() - 2].frames,
                 self.used
             ),
         }
@@ -169,7 +202,13 @@ pub fn converged<T>(
     let mut trials = vec![trial(requested, &coarse.verdict)];
     loop {
         let frames = coarse_cell.file.trajectory.frames;
-        let finer = frames * 2;
+        let finer = crate::trajectory::finer_frames(frames, cell.waypoints.is_cycle());
+        // Accepted over bounded frame intervals is accepted at every finer count: the
+        // finer intervals' bounds lie within these (docs/risk-model.md §9.2).
+        if coarse.verdict.accepted {
+            let count = FrameCount { requested, used: frames, converged: true, stopped_by: None, trials, finer };
+            return Ok((coarse_cell, coarse.kept, count));
+        }
         let cells = cell.grid.len();
         let points = cell.file.robot.surface_points;
         if let Some(excess) = frames_over_budget(&cell.file.budget, finer, cells, points) {
@@ -179,13 +218,14 @@ pub fn converged<T>(
                 converged: false,
                 stopped_by: Some(format!("budget.{}", excess.key)),
                 trials,
+                finer,
             };
             return Ok((coarse_cell, coarse.kept, count));
         }
         let (fine_cell, fine) = run(finer)?;
         trials.push(trial(finer, &fine.verdict));
         if fine.verdict == coarse.verdict {
-            let count = FrameCount { requested, used: frames, converged: true, stopped_by: None, trials };
+            let count = FrameCount { requested, used: frames, converged: true, stopped_by: None, trials, finer };
             return Ok((coarse_cell, coarse.kept, count));
         }
         (coarse_cell, coarse) = (fine_cell, fine);

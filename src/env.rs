@@ -563,7 +563,7 @@ impl Env {
                 let lo = [first[0].min(second[0]), first[1].min(second[1]), first[2].min(second[2])];
                 let hi = [first[0].max(second[0]), first[1].max(second[1]), first[2].max(second[2])];
                 // The zone the policy points at, as the safety controller can take it.
-                let zone = TcpZone { min_m: lo, max_m: hi, active_s: window };
+                let zone = TcpZone { min_m: lo, max_m: hi, active_s: window, speed_limit_mps: None };
                 Measure::TcpZone(fit_zone(&zone, &spec.cell.controller, &spec.cell.zone_bounds()))
             }
         };

@@ -23,6 +23,7 @@ use crate::grids::{BitGrid, rasterize_segment_supercover};
 use crate::limits::iso13855_min_distance;
 use crate::risk::{Assessment, Conditions, FloorCache, RiskModel, assess_cached, frames_at_or_below};
 use crate::scene::{Scene, SweepScratch};
+use crate::tcp_track::TrackPiece;
 pub use crate::zone::{TcpZone, ZONE_MAX_HEIGHT_M};
 
 /// A fence along a floor polyline.
@@ -183,6 +184,16 @@ pub fn validate_measure(m: &Measure, cell: &Cell) -> Result<(), (String, String)
                     format!("the zone leaves the cell (grid in x and y, 0 to {ZONE_MAX_HEIGHT_M} m in z)"),
                 ));
             }
+            if let Some(v) = z.speed_limit_mps
+                && !(v.is_finite() && (MIN_SPEED_LIMIT_MPS..=MAX_SPEED_LIMIT_MPS).contains(&v))
+            {
+                return Err((
+                    "tcp_zone.speed_limit".into(),
+                    format!(
+                        "a speed limit is from {MIN_SPEED_LIMIT_MPS} to {MAX_SPEED_LIMIT_MPS} m/s (a collaborative robot's TCP is slower), got {v}"
+                    ),
+                ));
+            }
             match z.active_s {
                 Some(w) => window("tcp_zone", w),
                 None => Ok(()),
@@ -230,6 +241,8 @@ pub struct ZoneStatus {
     pub programmed_peak_mps: f64,
     /// Every contact at the zone's frames is acceptable at that limit.
     pub feasible: bool,
+    /// The limit is the measures file's (`speed_limit`), not found by the search.
+    pub limit_from_file: bool,
     /// Frames where the limit is in force and the TCP path, inflated by the position
     /// tolerance, lies inside the zone: assessed at the limit plus the speed tolerance.
     pub frames: Vec<usize>,
@@ -298,21 +311,21 @@ impl EvaluationCache {
 /// fixed ladder, so the same ones recur.
 #[derive(Default, Clone)]
 struct SweepCache {
-    entries: std::collections::HashMap<(usize, u64), (BitGrid, f64)>,
+    entries: std::collections::HashMap<(usize, u64), BitGrid>,
 }
 
 /// Footprints a sweep cache keeps before it starts afresh.
 const SWEEP_CACHE_ENTRIES: usize = 4096;
 
 impl SweepCache {
-    fn get(&mut self, scene: &Scene, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> &(BitGrid, f64) {
+    fn get(&mut self, scene: &Scene, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> &BitGrid {
         if self.entries.len() >= SWEEP_CACHE_ENTRIES {
             self.entries.clear();
         }
         self.entries.entry((t, speed_ratio.to_bits())).or_insert_with(|| {
             let mut g = BitGrid::for_grid(&scene.grid);
-            let stop = scene.stopping_footprint(t, speed_ratio, scratch, &mut g).0;
-            (g, stop)
+            scene.stopping_footprint(t, speed_ratio, scratch, &mut g);
+            g
         })
     }
 }
@@ -320,6 +333,10 @@ impl SweepCache {
 /// The lowest speed limit a zone is given, m/s: the millimetre per second that
 /// controllers take limits in.
 const MIN_SPEED_LIMIT_MPS: f64 = 0.001;
+
+/// The highest speed limit a measures file may set, m/s: beyond any collaborative
+/// robot's TCP speed (UR e-Series: 5 m/s at most).
+const MAX_SPEED_LIMIT_MPS: f64 = 10.0;
 
 /// Steps of the speed-ratio ladder from `min_speed_ratio` to 1: the ratio found is
 /// on the acceptable side, within (1 − min) / 1000 ≤ 0.001 of the exact limit.
@@ -424,32 +441,44 @@ pub fn apply_measures_cached(
     let bounds = cell.zone_bounds();
     let holds: Vec<Vec<usize>> =
         zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_holds(scene, profile, &bounds, z, t)).collect()).collect();
-    let slowed: Vec<Vec<usize>> =
-        zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_slows(scene, profile, &bounds, z, t)).collect()).collect();
+    let track = &scene.track.pieces;
+    let slowed: Vec<Vec<usize>> = zones
+        .iter()
+        .map(|(_, z)| (0..track.len()).filter(|&p| zone_slows(scene, profile, &bounds, z, &track[p])).collect())
+        .collect();
     // Each zone's limit is a share of the fastest monitored point where it slows the
     // program; the search runs over that share.
     let peaks: Vec<f64> =
-        slowed.iter().map(|f| f.iter().map(|&t| scene.monitored_speed_mps[t]).fold(0.0, f64::max)).collect();
+        slowed.iter().map(|f| f.iter().map(|&p| track[p].monitored_max_mps).fold(0.0, f64::max)).collect();
     let mut shares = vec![1.0; zones.len()];
     let min_ratio = devices.tcp_zone.min_speed_ratio;
     let tolerance = profile.speed_tolerance_mps;
     // Every try of the search refills the same conditions, which end as the result's.
     let mut conditions = fixed;
     // The speed a held frame is assessed at: the limit plus the controller's
-    // tolerance, as a ratio of the frame's programmed speed (never above it).
+    // tolerance, as a ratio of the frame's programmed speed (never above it), where the
+    // monitored points are slowest over the interval: the controller keeps them within
+    // it, which slows the whole robot by at least that ratio throughout.
     let assessed_ratio = |limit: f64, t: usize| {
-        let v = scene.monitored_speed_mps[t];
+        let v = scene.monitored_low_mps[t];
         if v > 0.0 { ((limit + tolerance) / v).min(1.0) } else { 1.0 }
     };
     // The limit a share gives, rounded down to the millimetre per second a controller
     // takes (rounding is monotone, so the search's ladder stays ordered), and never
     // zero, which would stop the program.
-    let limit_of = |z: usize, share: f64| ((share * peaks[z] * 1000.0).floor() / 1000.0).max(MIN_SPEED_LIMIT_MPS);
+    // A zone's limit is the file's where it sets one, else found by the search.
+    let limit_of = |z: usize, share: f64| match zones[z].1.speed_limit_mps {
+        Some(v) => v,
+        None => ((share * peaks[z] * 1000.0).floor() / 1000.0).max(MIN_SPEED_LIMIT_MPS),
+    };
     let evaluate = |shares: &[f64], footprints: Footprints, sweeps: &mut SweepCache, cond: &mut Conditions| {
         cond.speed_ratio.fill(1.0);
+        cond.monitored_limit_mps.fill(f64::INFINITY);
         for (z, frames) in holds.iter().enumerate() {
+            let limit = limit_of(z, shares[z]);
             for &t in frames {
-                cond.speed_ratio[t] = f64::min(cond.speed_ratio[t], assessed_ratio(limit_of(z, shares[z]), t));
+                cond.speed_ratio[t] = f64::min(cond.speed_ratio[t], assessed_ratio(limit, t));
+                cond.monitored_limit_mps[t] = f64::min(cond.monitored_limit_mps[t], limit + tolerance);
             }
         }
         conditions_at(cell, scene, measures, &walls, footprints, sweeps, cond)
@@ -474,7 +503,7 @@ pub fn apply_measures_cached(
     for _pass in 0..zones.len().max(1) * 2 {
         let mut changed = false;
         for z in 0..zones.len() {
-            if holds[z].is_empty() {
+            if holds[z].is_empty() || zones[z].1.speed_limit_mps.is_some() {
                 continue;
             }
             let mut trial = shares.clone();
@@ -493,15 +522,23 @@ pub fn apply_measures_cached(
             break;
         }
     }
+    // A zone whose limit the file sets is feasible where that limit makes its frames
+    // acceptable.
+    for z in 0..zones.len() {
+        if zones[z].1.speed_limit_mps.is_some() && !holds[z].is_empty() {
+            evaluate(&shares, Footprints::WhereCurtainsJudge, &mut cache.sweeps, &mut conditions);
+            feasible[z] = frames_acceptable(scene, model, &conditions, &holds[z], &mut cache.floor);
+        }
+    }
     let curtains = evaluate(&shares, Footprints::All, &mut cache.sweeps, &mut conditions);
     // The program keeps within each limit wherever its zone may slow it.
     let limits: Vec<f64> = (0..zones.len()).map(|z| limit_of(z, shares[z])).collect();
-    let mut caps = vec![1.0; n];
-    for (frames, &limit) in slowed.iter().zip(&limits) {
-        for &t in frames {
-            let v = scene.monitored_speed_mps[t];
+    let mut caps = vec![1.0; track.len()];
+    for (pieces, &limit) in slowed.iter().zip(&limits) {
+        for &p in pieces {
+            let v = track[p].monitored_max_mps;
             if v > limit {
-                caps[t] = f64::min(caps[t], limit / v);
+                caps[p] = f64::min(caps[p], limit / v);
             }
         }
     }
@@ -521,8 +558,11 @@ pub fn apply_measures_cached(
                 speed_limit_mps: limits[k],
                 programmed_peak_mps: peaks[k],
                 feasible: feasible[k],
+                limit_from_file: zone.speed_limit_mps.is_some(),
                 frames: holds[k].clone(),
-                slowed_frames: slowed[k].clone(),
+                slowed_frames: (0..n)
+                    .filter(|&t| scene.frame_track[t].clone().any(|p| slowed[k].binary_search(&p).is_ok()))
+                    .collect(),
                 uncredited_frames: (0..n)
                     .filter(|&t| holds[k].binary_search(&t).is_err() && inside_as_written(scene, zone, t))
                     .collect(),
@@ -536,56 +576,84 @@ pub fn apply_measures_cached(
     Applied { conditions, fences, barrier_hits, curtains, zones: zone_status, assessment }
 }
 
+/// `measures` with every zone's speed limit the one `applied` judged it with: the
+/// file then configures the controller completely and is judged the same way at every
+/// sampling.
+pub fn with_limits(measures: &[Measure], applied: &Applied) -> Vec<Measure> {
+    let mut out = measures.to_vec();
+    for z in &applied.zones {
+        if let Some(Measure::TcpZone(zone)) = out.get_mut(z.measure) {
+            zone.speed_limit_mps = Some(z.speed_limit_mps);
+        }
+    }
+    out
+}
+
 /// Does `zone` hold frame `t`: its limit in force over the frame's whole interval
-/// (half a frame step either side) — for a zone switched by a signal, from the
-/// window's start plus the switch's transition time to its end — and the TCP path over
-/// the interval at least the controller's position tolerance inside every face it
-/// monitors? A zone that holds the TCP only at the frame's instant would leave the
-/// robot at full speed for the rest of the interval; one the TCP is only just inside
-/// may be outside as the controller measures it.
+/// (from the frame to the next) — for a zone switched by a signal, from the window's
+/// start plus the switch's transition time to its end — and the TCP, wherever it may be
+/// over the interval (every ball of the track's pieces there), at least the
+/// controller's position tolerance inside every face it monitors? A zone that holds
+/// the TCP only at the frame's instant would leave the robot at full speed for the rest
+/// of the interval; one the TCP is only just inside may be outside as the controller
+/// measures it.
 pub fn zone_holds(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone, t: usize) -> bool {
     let active = zone.active_s.is_none_or(|[a, b]| interval_within(scene, t, a + profile.switch_transition_s, b));
     let inside = monitored_box(zone, profile, bounds, -profile.position_tolerance_m);
-    active && scene.tcp_over_interval(t).iter().all(|p| inside.contains(p))
+    active && scene.track_over(t).iter().all(|p| ball_inside(&inside, p))
 }
 
 /// Would `zone` hold frame `t` with no tolerance: its window over the frame's interval
-/// and the TCP path inside the box? What an exact controller would credit.
+/// and the TCP's balls inside the box? What an exact controller would credit.
 fn inside_as_written(scene: &Scene, zone: &TcpZone, t: usize) -> bool {
     let active = zone.active_s.is_none_or(|[a, b]| interval_within(scene, t, a, b));
-    active && scene.tcp_over_interval(t).iter().all(|p| zone.contains(p))
+    active && scene.track_over(t).iter().all(|p| ball_inside(zone, p))
 }
 
 /// Does frame `t`'s whole interval lie within [`from`, `to`] (s, ±1e-9)? Never for an
 /// empty span.
-fn interval_within(scene: &Scene, t: usize, from: f64, to: f64) -> bool {
-    let (pieces, count) = frame_interval_pieces(scene, t);
-    from < to && pieces[..count].iter().all(|&[lo, hi]| lo >= from - 1e-9 && hi <= to + 1e-9)
+pub fn interval_within(scene: &Scene, t: usize, from: f64, to: f64) -> bool {
+    let [lo, hi] = scene.interval_s[t];
+    from < to && lo >= from - 1e-9 && hi <= to + 1e-9
 }
 
-/// Must the program keep within `zone`'s limit over frame `t`: may the limit be in
-/// force at some time of the frame's interval (a switched zone's from its window's
-/// start to its end plus the transition time, as switching off takes as long) while
-/// the controller may see the TCP inside (within the position tolerance outside a
-/// monitored face)? Where the program is faster there, the controller stops the robot.
-pub fn zone_slows(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone, t: usize) -> bool {
+/// Does the ball that holds the TCP over `piece` lie inside `zone` (its faces at ±∞
+/// bound nothing)?
+fn ball_inside(zone: &TcpZone, piece: &TrackPiece) -> bool {
+    let (c, r) = (piece.tcp_centre, piece.tcp_radius_m);
+    (0..3).all(|k| c[k] - r >= zone.min_m[k] && c[k] + r <= zone.max_m[k])
+}
+
+/// Does that ball reach into `zone`?
+fn ball_meets(zone: &TcpZone, piece: &TrackPiece) -> bool {
+    let c = piece.tcp_centre;
+    let gap: f64 = (0..3).map(|k| (zone.min_m[k] - c[k]).max(c[k] - zone.max_m[k]).max(0.0).powi(2)).sum();
+    gap.sqrt() <= piece.tcp_radius_m
+}
+
+/// Must the program keep within `zone`'s limit over track piece `piece`: may the limit
+/// be in force at some time of it (a switched zone's from its window's start to its
+/// end plus the transition time, as switching off takes as long) while the controller
+/// may see the TCP inside (within the position tolerance outside a monitored face)?
+/// Where the program is faster there, the controller stops the robot.
+pub fn zone_slows(
+    scene: &Scene,
+    profile: &ControllerProfile,
+    bounds: &ZoneBounds,
+    zone: &TcpZone,
+    piece: &TrackPiece,
+) -> bool {
     let active = match zone.active_s {
         None => true,
         Some([a, b]) => {
             let until = b + profile.switch_transition_s;
             let span = scene.path.duration_s();
-            let (pieces, count) = frame_interval_pieces(scene, t);
-            let overlaps = |lo: f64, hi: f64, a: f64, b: f64| lo <= b + 1e-9 && hi >= a - 1e-9;
-            pieces[..count].iter().any(|&[lo, hi]| {
-                overlaps(lo, hi, a, until) || (scene.cycle && overlaps(lo, hi, a - span, until - span))
-            })
+            let (lo, hi) = (piece.from_s, piece.to_s);
+            let overlaps = |a: f64, b: f64| lo <= b + 1e-9 && hi >= a - 1e-9;
+            overlaps(a, until) || (scene.cycle && overlaps(a - span, until - span))
         }
     };
-    if !active {
-        return false;
-    }
-    let near = monitored_box(zone, profile, bounds, profile.position_tolerance_m);
-    scene.tcp_over_interval(t).iter().any(|p| near.contains(p))
+    active && ball_meets(&monitored_box(zone, profile, bounds, profile.position_tolerance_m), piece)
 }
 
 /// The zone grown by `margin` (shrunk for a negative one) on every face the controller
@@ -601,25 +669,6 @@ fn monitored_box(zone: &TcpZone, profile: &ControllerProfile, bounds: &ZoneBound
         grown.max_m[k] = if monitored(true) { zone.max_m[k] + margin } else { f64::INFINITY };
     }
     grown
-}
-
-/// Frame `t`'s interval, half a frame step either side, as one or two pieces of the
-/// cycle's time span (s), and how many: an interval over a cycle's end continues at its
-/// start; an open path's is clipped to its ends.
-fn frame_interval_pieces(scene: &Scene, t: usize) -> ([[f64; 2]; 2], usize) {
-    let (start, span) = (scene.path.start_s(), scene.path.duration_s());
-    let end = start + span;
-    let half = scene.frame_dt_s / 2.0;
-    let (lo, hi) = (scene.times_s[t] - half, scene.times_s[t] + half);
-    if !scene.cycle {
-        ([[lo.max(start), hi.min(end)], [0.0; 2]], 1)
-    } else if lo < start {
-        ([[lo + span, end], [start, hi]], 2)
-    } else if hi > end {
-        ([[lo, end], [start, hi - span]], 2)
-    } else {
-        ([[lo, hi], [0.0; 2]], 1)
-    }
 }
 
 /// Is time `t` in the window `w` (all cycle when `None`), with a tolerance for times
@@ -670,7 +719,7 @@ fn conditions_at(
         .iter()
         .enumerate()
         .filter_map(|(i, m)| if let Measure::DetectionBarrier(b) = m { Some((i, b)) } else { None })
-        .map(|(i, b)| (i, b, (0..n).filter(|&t| in_window(Some(b.active_s), scene.times_s[t])).collect()))
+        .map(|(i, b)| (i, b, (0..n).filter(|&t| interval_within(scene, t, b.active_s[0], b.active_s[1])).collect()))
         .collect();
     let mut judged = vec![footprints == Footprints::All; n];
     for &t in curtains.iter().flat_map(|(_, _, active)| active) {
@@ -691,13 +740,11 @@ fn conditions_at(
     for t in 0..n {
         let sr = cond.speed_ratio[t];
         if sr < 1.0 {
-            match cond.sro.as_mut() {
-                Some(sro) if judged[t] => {
-                    let (g, stop) = sweeps.get(scene, t, sr, &mut scratch);
-                    cond.stop_time_s[t] = *stop;
-                    sro[t].clone_from(g);
-                }
-                _ => cond.stop_time_s[t] = scene.stop_time(t, sr, &mut scratch),
+            cond.stop_time_s[t] = scene.stop_time(t, sr, cond.monitored_limit_mps[t], &mut scratch);
+            if let Some(sro) = cond.sro.as_mut()
+                && judged[t]
+            {
+                sro[t].clone_from(sweeps.get(scene, t, sr, &mut scratch));
             }
         }
     }
@@ -815,8 +862,9 @@ pub fn quick_refusal(
                         .any(|m| matches!(m, Measure::TcpZone(z) if zone_holds(scene, &cell.controller, &bounds, z, u)))
                 })
             };
-            let judged: Vec<usize> =
-                (0..scene.frames()).filter(|&t| in_window(Some(b.active_s), scene.times_s[t]) && !held(t)).collect();
+            let judged: Vec<usize> = (0..scene.frames())
+                .filter(|&t| interval_within(scene, t, b.active_s[0], b.active_s[1]) && !held(t))
+                .collect();
             let distance_m = footprint_distances(scene, &b.points, &judged, scene.sro());
             let too_close =
                 judged.iter().any(|&t| !curtain_frame(cell, scene, t, &scene.stop_time_s, &distance_m).effective);
@@ -975,11 +1023,22 @@ impl Applied {
             .zones
             .iter()
             .filter(|z| !z.feasible || z.share() < min_speed_ratio)
-            .map(|z| {
-                format!(
+            .map(|z| match (z.limit_from_file, z.feasible) {
+                (true, false) => format!(
+                    "measure {}: its speed limit of {} m/s leaves a contact in the zone unacceptable",
+                    z.measure + 1,
+                    z.speed_limit_mps
+                ),
+                (true, true) => format!(
+                    "measure {}: its speed limit of {} m/s is under {min_speed_ratio} of the fastest programmed speed in the zone ({} m/s)",
+                    z.measure + 1,
+                    z.speed_limit_mps,
+                    crate::text::fixed(z.programmed_peak_mps, 3)
+                ),
+                (false, _) => format!(
                     "measure {}: no speed limit down to {min_speed_ratio} of the fastest programmed speed in the zone makes every contact there acceptable",
                     z.measure + 1
-                )
+                ),
             })
             .collect();
         let curtains = self.curtains.len();

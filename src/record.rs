@@ -529,7 +529,7 @@ fn assumptions(md: &mut String, input: &RecordInput) {
         "- Body model: ISO/TS 15066:2016 Annex A (Table A.2 limits, smallest per region; Table A.3 k and m_H; transient limits 2 × quasi-static; no contact permitted for skull/forehead and face), as carried into ISO 10218-2:2025{}. The values are as public secondary sources reproduce them: check them against your licensed copy.",
         if cell.file.risk.body_overrides.is_empty() { "" } else { ", with the cell's per-region overrides" }
     );
-    md.push_str("- Contact type: clamping (quasi-static, a crushing hazard) when a fixed surface lies along the motion within the ISO 13854 minimum gap of the region plus the stopping travel; otherwise transient (an impact hazard).\n\n");
+    md.push_str("- Contact type: clamping (quasi-static, a crushing hazard) when a fixed surface lies within the ISO 13854 minimum gap of the region plus the stopping travel of anywhere the point is over the frame's interval, whatever the direction of motion (the safe side); otherwise transient (an impact hazard).\n\n");
     if let Some((_, applied)) = input.measures
         && !applied.curtains.is_empty()
     {
@@ -666,13 +666,13 @@ const GRID_RULE_M: f64 = 0.05;
 fn sampling(md: &mut String, cell: &Cell, scene: &Scene, model: &RiskModel) {
     md.push_str("### Sampling\n\n");
     let reach = BodyRegion::ALL.iter().map(|r| model.body.get(*r).reach_m()).fold(f64::INFINITY, f64::min);
-    let peak = scene.point_vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let peak = scene.bounds.speed_mps.iter().copied().fold(0.0, f64::max);
     let cycle = scene.path.duration_s();
     let needed = (cycle * peak / reach - 1e-9).ceil().max(1.0) as usize;
     let frames = scene.frames();
     let _ = writeln!(
         md,
-        "- Frames: {frames}; the rule N_T ≥ cycle × peak point speed / smallest reach = {} s × {} m/s / {} m asks for at least {needed}: {}. Contacts between frames are not seen; rerun with twice as many frames and check that the result holds.",
+        "- Frames: {frames}; the rule N_T ≥ cycle × peak point speed (bounded over the intervals) / smallest reach = {} s × {} m/s / {} m asks for at least {needed}: {}. Every frame's interval is bounded (the highest speed over it, the box the point stays in), so nothing between frames goes unseen; with fewer frames than the rule the bounds are looser and the verdict more cautious.",
         fixed(cycle, 2),
         fixed(peak, 3),
         fixed(reach, 2),

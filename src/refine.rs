@@ -84,7 +84,8 @@ pub fn refined_cell(cell: &Cell, robot: &Robot, refinement: Refinement) -> Resul
 fn refined_file(cell: &Cell, refinement: Refinement) -> Cell {
     let mut fine = cell.clone();
     if refinement.frames() {
-        fine.file.trajectory.frames *= 2;
+        let frames = fine.file.trajectory.frames;
+        fine.file.trajectory.frames = crate::trajectory::finer_frames(frames, cell.waypoints.is_cycle());
     }
     if refinement.points() {
         fine.file.robot.surface_points *= 2;

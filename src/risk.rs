@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::access::{AccessScratch, Entry, accessible_area};
 use crate::body::{BodyModel, BodyRegion};
 use crate::cell::{BiomechanicalLimits, Cell, Exposure, MatrixSpec};
-use crate::contact::{FixedSurfaces, SurfaceHit, floor_ahead};
+use crate::contact::{FixedSurfaces, SurfaceHit};
 use crate::error::InputError;
 use crate::grids::{BitGrid, rasterize_polygon_centers};
 use crate::limits::{ContactType, PermissibleSpeed, effective_robot_mass_kg, permissible_speed};
@@ -156,16 +156,16 @@ pub struct RiskModel {
     pairs: Vec<PairModel>,
     /// Padding of the disc-count grids, cells: the largest reach.
     pad: usize,
-    /// Nearest component ahead of each moving point, `[t * points + n]`, looking along
-    /// both one-sided motions as far as the largest gap plus the travel at full speed:
-    /// components never move, so every evaluation (measures only slow the robot and add
-    /// surfaces after the components) can start from these.
+    /// Nearest component to each moving point's box over the frame's interval,
+    /// `[t * points + n]`, looked for as far as the largest gap plus the travel at full
+    /// speed: components never move, so every evaluation (measures only slow the robot
+    /// and add surfaces after the components) can start from these.
     component_hits: Vec<Option<SurfaceHit>>,
     /// The components as fixed surfaces, built once: they come first among the
     /// conditions' surfaces.
     components: FixedSurfaces,
     component_count: usize,
-    /// The largest ISO 13854 gap of the body model, m: how far ahead rays look.
+    /// The largest ISO 13854 gap of the body model, m: how far surfaces are looked for.
     max_gap_m: f64,
     /// The static part of every (frame, point): where it is on the padded and the real
     /// grid, and which (area, region) pairs have it in their height band. Measures only
@@ -199,8 +199,12 @@ struct PointTable {
     pair_start: Vec<u32>,
     /// `area * 12 + region index`.
     pairs: Vec<u16>,
-    padded_index: Vec<u32>,
-    /// Grid cell index, `u32::MAX` outside the grid.
+    /// The padded cells under the point's box over the interval: columns and rows from
+    /// and to (both included). PO is the largest of theirs: wherever the point is in
+    /// the interval, it is over one of them.
+    padded_box: Vec<[u16; 4]>,
+    /// Grid cell index of the box's centre (`u32::MAX` outside the grid): where the
+    /// risk grid shows the point's contacts.
     grid_cell: Vec<u32>,
     /// The padded cells any entry with pairs looks up, sorted: disc counts are only
     /// ever read there, so only there are they computed.
@@ -212,9 +216,10 @@ impl PointTable {
         let grid = &scene.grid;
         let (px_n, py_n) = (grid.nx + 2 * pad, grid.ny + 2 * pad);
         let mut t = PointTable::default();
-        let n = scene.point_pos.len();
+        let b = &scene.bounds;
+        let n = b.lo.len();
         t.pair_start.reserve(n + 1);
-        t.padded_index.reserve(n);
+        t.padded_box.reserve(n);
         t.grid_cell.reserve(n);
         t.pair_start.push(0);
         // The height band of each (area, region) pair, the same for every point.
@@ -228,26 +233,40 @@ impl PointTable {
                 })
             })
             .collect();
-        for (i, p) in scene.point_pos.iter().enumerate() {
-            let cx = ((p.x - grid.origin_m[0]) / grid.cell_m).floor() as i64 + pad as i64;
-            let cy = ((p.y - grid.origin_m[1]) / grid.cell_m).floor() as i64 + pad as i64;
-            let on_padded = cx >= 0 && cy >= 0 && cx < px_n as i64 && cy < py_n as i64;
+        let padded = |v: f64, origin: f64, count: usize| {
+            (((v - origin) / grid.cell_m).floor() + pad as f64).clamp(-1.0, count as f64) as i64
+        };
+        let mut query: Vec<u32> = Vec::new();
+        for i in 0..n {
+            let (lo, hi) = (b.lo[i], b.hi[i]);
+            let (x0, x1) = (padded(lo.x, grid.origin_m[0], px_n), padded(hi.x, grid.origin_m[0], px_n));
+            let (y0, y1) = (padded(lo.y, grid.origin_m[1], py_n), padded(hi.y, grid.origin_m[1], py_n));
+            // The part of the box over the padded grid (a point beyond it is out of
+            // everyone's reach).
+            let (cx0, cx1) = (x0.max(0), x1.min(px_n as i64 - 1));
+            let (cy0, cy1) = (y0.max(0), y1.min(py_n as i64 - 1));
+            let on_padded = cx0 <= cx1 && cy0 <= cy1;
             // Slower than the threshold at full speed, slower still under any limit.
-            if on_padded && scene.point_vel[i].norm() >= MIN_HAZARD_SPEED_MPS {
-                for &(code, lo, hi) in &bands {
-                    if p.z >= lo && p.z <= hi {
+            if on_padded && b.speed_mps[i] >= MIN_HAZARD_SPEED_MPS {
+                let before = t.pairs.len();
+                for &(code, band_lo, band_hi) in &bands {
+                    if hi.z >= band_lo && lo.z <= band_hi {
                         t.pairs.push(code);
+                    }
+                }
+                if t.pairs.len() > before {
+                    for y in cy0..=cy1 {
+                        for x in cx0..=cx1 {
+                            query.push((y as usize * px_n + x as usize) as u32);
+                        }
                     }
                 }
             }
             t.pair_start.push(t.pairs.len() as u32);
-            t.padded_index.push(if on_padded { cy as u32 * px_n as u32 + cx as u32 } else { 0 });
-            t.grid_cell.push(grid.cell_of([p.x, p.y]).map(|(ix, iy)| (iy * grid.nx + ix) as u32).unwrap_or(u32::MAX));
+            t.padded_box.push(if on_padded { [cx0 as u16, cy0 as u16, cx1 as u16, cy1 as u16] } else { [0; 4] });
+            let centre = [(lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0];
+            t.grid_cell.push(grid.cell_of(centre).map(|(ix, iy)| (iy * grid.nx + ix) as u32).unwrap_or(u32::MAX));
         }
-        let mut query: Vec<u32> = (0..t.padded_index.len())
-            .filter(|&i| t.pair_start[i + 1] > t.pair_start[i])
-            .map(|i| t.padded_index[i])
-            .collect();
         query.sort_unstable();
         query.dedup();
         t.query_cells = query;
@@ -293,10 +312,11 @@ impl RiskModel {
                 let mut cells = BitGrid::for_grid(grid);
                 rasterize_polygon_centers(grid, &a.polygon, &mut cells);
                 let human = &f.humans.types[&a.human];
+                // Occupied over a frame's interval if the window shares any time with it.
                 let active = scene
-                    .times_s
+                    .interval_s
                     .iter()
-                    .map(|&t| a.during_s.is_none_or(|[t0, t1]| t >= t0 - 1e-9 && t <= t1 + 1e-9))
+                    .map(|&[from, to]| a.during_s.is_none_or(|[t0, t1]| to >= t0 - 1e-9 && from <= t1 + 1e-9))
                     .collect();
                 AreaModel {
                     name: a.name.clone(),
@@ -384,20 +404,17 @@ impl RiskModel {
         let components = FixedSurfaces::from_components(&cell.components);
         let max_gap = BodyRegion::ALL.iter().map(|r| body.get(*r).crushing_gap_m()).fold(0.0, f64::max);
         let np = scene.points.len();
+        let b = &scene.bounds;
         let component_hits = (0..scene.frames() * np)
             .into_par_iter()
             .map(|i| {
                 let t = i / np;
-                let v = scene.point_vel[i];
-                let speed = v.norm();
                 // Only points with (area, region) pairs are ever assessed.
-                if speed < MIN_HAZARD_SPEED_MPS || points.pair_start[i + 1] == points.pair_start[i] {
+                if points.pair_start[i + 1] == points.pair_start[i] {
                     return None;
                 }
-                let travel = stopping_travel_m(scene, speed, scene.stop_time_s[t]);
-                let other = scene.point_vel_other[i];
-                let other_dir = (other.norm() >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
-                surface_ahead(&components, 0, &scene.point_pos[i], v / speed, other_dir, max_gap + travel)
+                let travel = stopping_travel_m(scene, b.speed_mps[i], scene.stop_time_s[t]);
+                components.nearest_to_box(0, &b.lo[i], &b.hi[i], max_gap + travel)
             })
             .collect();
         Ok(RiskModel {
@@ -459,6 +476,11 @@ pub struct Conditions {
     /// Speed ratio SR_t per frame at which the risk is assessed (1 = programmed
     /// speed): what the zones' limits guarantee, their tolerance included.
     pub speed_ratio: Vec<f64>,
+    /// The speed the zones' safety functions hold the monitored points to per frame,
+    /// their tolerance included (infinite where no zone holds the frame), m/s: a robot
+    /// point is assessed at no more than this times its speed per unit monitored speed
+    /// ([`crate::frame_bounds::FrameBounds::per_monitored`]).
+    pub monitored_limit_mps: Vec<f64>,
     /// The program as slowed for the zones, ramps included: its cycle time.
     pub program: SlowedProgram,
     /// Stop time T_s per frame at that speed, s.
@@ -499,6 +521,7 @@ impl Conditions {
         Conditions {
             blocked: vec![scene.wc.clone(); n],
             speed_ratio: vec![1.0; n],
+            monitored_limit_mps: vec![f64::INFINITY; n],
             program: scene.programmed(),
             stop_time_s: scene.stop_time_s.clone(),
             sro: None,
@@ -514,9 +537,9 @@ impl Conditions {
 pub enum ContactCause {
     /// No fixed surface within the gap plus the stopping travel: free impact.
     Free { gap_m: f64, travel_m: f64 },
-    /// A fixed surface (index into the conditions' surfaces) lies ahead.
+    /// A fixed surface (index into the conditions' surfaces) lies within reach.
     Surface { surface: usize, distance_m: f64, gap_m: f64, travel_m: f64 },
-    /// The floor lies ahead of a downward motion (legs).
+    /// The floor lies within reach (legs).
     Floor { distance_m: f64, gap_m: f64, travel_m: f64 },
 }
 
@@ -532,14 +555,14 @@ impl ContactCause {
     pub fn describe(&self, surfaces: &FixedSurfaces, region: BodyRegion) -> String {
         match *self {
             ContactCause::Free { gap_m, travel_m } => format!(
-                "free impact: no fixed surface within {:.0} mm along the motion ({} gap {:.0} mm + stopping travel {:.0} mm)",
+                "free impact: no fixed surface within {:.0} mm of where the point is over the frame's interval ({} gap {:.0} mm + stopping travel {:.0} mm)",
                 (gap_m + travel_m) * 1e3,
                 region.id(),
                 gap_m * 1e3,
                 travel_m * 1e3
             ),
             ContactCause::Surface { surface, distance_m, gap_m, travel_m } => format!(
-                "clamping against `{}`: {:.0} mm ahead along the motion, within the {} gap {:.0} mm (ISO 13854) + stopping travel {:.0} mm",
+                "clamping against `{}`: {:.0} mm from where the point is over the frame's interval, within the {} gap {:.0} mm (ISO 13854) + stopping travel {:.0} mm",
                 surfaces.surfaces.get(surface).map(|s| s.name.as_str()).unwrap_or("?"),
                 distance_m * 1e3,
                 region.id(),
@@ -547,7 +570,7 @@ impl ContactCause {
                 travel_m * 1e3
             ),
             ContactCause::Floor { distance_m, gap_m, travel_m } => format!(
-                "clamping against the floor: {:.0} mm below along the motion, within the {} gap {:.0} mm (ISO 13854) + stopping travel {:.0} mm",
+                "clamping against the floor: {:.0} mm below where the point is over the frame's interval, within the {} gap {:.0} mm (ISO 13854) + stopping travel {:.0} mm",
                 distance_m * 1e3,
                 region.id(),
                 gap_m * 1e3,
@@ -855,7 +878,7 @@ pub struct FloorCache {
     /// Full frame results by (frame, speed ratio, floor state, surfaces): a measure
     /// that slows some frames or changes nothing of the floor leaves the others as
     /// they were.
-    frames: std::collections::HashMap<(usize, u64, u64, u64), std::sync::Arc<FrameResult>>,
+    frames: std::collections::HashMap<(usize, (u64, u64), u64, u64), std::sync::Arc<FrameResult>>,
     /// What [`frames_at_or_below`] found of a frame, by (frame, floor state, surfaces,
     /// level): a zone's search tries one frame at many speeds.
     bounds: std::collections::HashMap<(usize, u64, u64, u8), SpeedBounds>,
@@ -893,16 +916,23 @@ const BOUNDS_MEMO_ENTRIES: usize = 4096;
 struct FrameSpeed {
     ratio: f64,
     stop_time_s: f64,
+    monitored_limit_mps: f64,
 }
 
 impl FrameSpeed {
     fn at(cond: &Conditions, t: usize) -> FrameSpeed {
-        FrameSpeed { ratio: cond.speed_ratio[t], stop_time_s: cond.stop_time_s[t] }
+        FrameSpeed {
+            ratio: cond.speed_ratio[t],
+            stop_time_s: cond.stop_time_s[t],
+            monitored_limit_mps: cond.monitored_limit_mps[t],
+        }
     }
 
     /// Neither faster nor stopping later than `other`.
     fn within(&self, other: &FrameSpeed) -> bool {
-        self.ratio <= other.ratio && self.stop_time_s <= other.stop_time_s
+        self.ratio <= other.ratio
+            && self.stop_time_s <= other.stop_time_s
+            && self.monitored_limit_mps <= other.monitored_limit_mps
     }
 }
 
@@ -1102,7 +1132,10 @@ pub fn assess_cached(scene: &Scene, model: &RiskModel, cond: &Conditions, cache:
 
     let n_links = scene.robot.links.len();
     let slots = slot_count(model, scene);
-    let key = |t: usize| (t, cond.speed_ratio[t].to_bits(), prepared.state(t).id, cond.surfaces_key);
+    let key = |t: usize| {
+        let speed = (cond.speed_ratio[t].to_bits(), cond.monitored_limit_mps[t].to_bits());
+        (t, speed, prepared.state(t).id, cond.surfaces_key)
+    };
     let known: Vec<Option<std::sync::Arc<FrameResult>>> =
         (0..n_frames).map(|t| cache.frames.get(&key(t)).cloned()).collect();
     let results: Vec<std::sync::Arc<FrameResult>> = known
@@ -1238,27 +1271,30 @@ fn assess_frame(
     let (mut po_sum, mut r_sum, mut r_entries) = (0.0, 0u64, 0u64);
     let np = scene.points.len();
     let sr = cond.speed_ratio[t];
+    let limit_mps = cond.monitored_limit_mps[t];
     let max_gap = model.max_gap_m;
+    let padded_nx = grid.nx + 2 * model.pad;
     for n in 0..np {
         let i = t * np + n;
         let pairs = &table.pairs[table.pair_start[i] as usize..table.pair_start[i + 1] as usize];
         if pairs.is_empty() {
             continue;
         }
-        let v = scene.point_vel[i];
-        let speed = v.norm() * sr;
+        // The slowed program's speed, and no more than the controller lets the
+        // monitored points go (a zone's limit) allows this point.
+        let mut speed = scene.bounds.speed_mps[i] * sr;
+        if limit_mps.is_finite() {
+            speed = speed.min(limit_mps * scene.bounds.per_monitored[i]);
+        }
         if speed < MIN_HAZARD_SPEED_MPS {
             continue;
         }
-        let p = scene.point_pos[i];
-        let padded_index = table.padded_index[i] as usize;
+        let (lo, hi) = (&scene.bounds.lo[i], &scene.bounds.hi[i]);
+        let [x0, y0, x1, y1] = table.padded_box[i].map(|v| v as usize);
         let in_grid = (table.grid_cell[i] != u32::MAX).then_some(table.grid_cell[i] as usize);
         let link = scene.points.link[n] as usize;
         let travel = stopping_travel_m(scene, speed, cond.stop_time_s[t]);
-        let dir = v / v.norm();
-        let other = scene.point_vel_other[t * np + n];
-        let other_dir = (other.norm() * sr >= MIN_HAZARD_SPEED_MPS).then(|| other / other.norm());
-        let mut ahead: Option<(Option<SurfaceHit>, Option<f64>)> = None;
+        let mut ahead: Option<(Option<SurfaceHit>, f64)> = None;
         let mut po_max = [0.0f64; 12];
         // A point's pairs come area by area: an area that is inactive, or of which no
         // accessible cell lies within the widest disc (every other disc lies inside
@@ -1267,38 +1303,51 @@ fn assess_frame(
         for &code in pairs {
             let pair = &model.pairs[code as usize];
             let (f, region) = (pair.area, pair.region);
+            let counts = &floor_state.counts[f];
+            // PO over the interval: the most of the disc any cell under the box sees.
+            let most = |disc: usize| {
+                let mut m = 0;
+                for y in y0..=y1 {
+                    for x in x0..=x1 {
+                        let cell = grid_cell_of(grid, model.pad, x, y);
+                        m = m.max(counts.count(disc, y * padded_nx + x, cell));
+                    }
+                }
+                m
+            };
             if f != area_seen {
                 area_seen = f;
-                area_open = model.areas[f].active[t]
-                    && floor_state.counts[f].count(model.widest_disc, padded_index, in_grid) > 0;
+                area_open = model.areas[f].active[t] && most(model.widest_disc) > 0;
             }
             if !area_open {
                 continue;
             }
             {
-                let count = floor_state.counts[f].count(pair.disc, padded_index, in_grid);
+                let count = most(pair.disc);
                 if count == 0 {
                     continue;
                 }
                 let po = count as f64 / pair.disc_cells;
                 let (hit, floor) = *ahead.get_or_insert_with(|| {
-                    // Components from the model's table, the surfaces measures add by ray.
+                    // Components from the model's table, the surfaces measures add here.
                     let known = model.component_hits[i];
-                    let extra =
-                        surface_ahead(&cond.surfaces, model.component_count, &p, dir, other_dir, max_gap + travel);
-                    let floor = floor_distance_ahead(&p, dir, other_dir);
-                    (nearer(known, extra), floor)
+                    let extra = if cond.surfaces.surfaces.len() > model.component_count {
+                        cond.surfaces.nearest_to_box(model.component_count, lo, hi, max_gap + travel)
+                    } else {
+                        None
+                    };
+                    (nearer(known, extra), lo.z.max(0.0))
                 });
                 let gap = pair.gap_m;
-                let cause = match (hit, floor) {
-                    (Some(h), _) if h.distance_m <= gap + travel => ContactCause::Surface {
+                let cause = match hit {
+                    Some(h) if h.distance_m <= gap + travel => ContactCause::Surface {
                         surface: h.surface,
                         distance_m: h.distance_m,
                         gap_m: gap,
                         travel_m: travel,
                     },
-                    (_, Some(fd)) if pair.floor_clamps && fd <= gap + travel => {
-                        ContactCause::Floor { distance_m: fd, gap_m: gap, travel_m: travel }
+                    _ if pair.floor_clamps && floor <= gap + travel => {
+                        ContactCause::Floor { distance_m: floor, gap_m: gap, travel_m: travel }
                     }
                     _ => ContactCause::Free { gap_m: gap, travel_m: travel },
                 };
@@ -1381,40 +1430,10 @@ fn nearer(a: Option<SurfaceHit>, b: Option<SurfaceHit>) -> Option<SurfaceHit> {
     }
 }
 
-/// The nearest fixed surface (from index `first` on) ahead of a point, looking along
-/// its motion on both sides of the frame (the farther-moving side and, if it moves,
-/// the other).
-fn surface_ahead(
-    surfaces: &FixedSurfaces,
-    first: usize,
-    p: &nalgebra::Point3<f64>,
-    dir: nalgebra::Vector3<f64>,
-    other_dir: Option<nalgebra::Vector3<f64>>,
-    max_m: f64,
-) -> Option<SurfaceHit> {
-    // Most evaluations add no surface to the components' (no fence).
-    if surfaces.surfaces.len() <= first {
-        return None;
-    }
-    let hit = surfaces.nearest_ahead(first, p, &dir, max_m);
-    match other_dir {
-        Some(d) => nearer(hit, surfaces.nearest_ahead(first, p, &d, max_m)),
-        None => hit,
-    }
-}
-
-/// How far ahead of a point the floor is along its motion, on both sides of the frame
-/// as in [`surface_ahead`]; `None` when it moves up or level.
-fn floor_distance_ahead(
-    p: &nalgebra::Point3<f64>,
-    dir: nalgebra::Vector3<f64>,
-    other_dir: Option<nalgebra::Vector3<f64>>,
-) -> Option<f64> {
-    let floor = floor_ahead(p, &dir);
-    match (floor, other_dir.and_then(|d| floor_ahead(p, &d))) {
-        (Some(x), Some(y)) => Some(x.min(y)),
-        (x, y) => x.or(y),
-    }
+/// The grid cell of padded cell (x, y), `None` in the padding.
+fn grid_cell_of(grid: &crate::cell::Grid, pad: usize, x: usize, y: usize) -> Option<usize> {
+    let (gx, gy) = (x.checked_sub(pad)?, y.checked_sub(pad)?);
+    (gx < grid.nx && gy < grid.ny).then_some(gy * grid.nx + gx)
 }
 
 /// One pass/fail check of the report (the check ids are listed in the README).
@@ -1627,7 +1646,7 @@ mod speed_bounds_tests {
     use crate::scene::SweepScratch;
 
     fn speed(ratio: f64, stop_time_s: f64) -> FrameSpeed {
-        FrameSpeed { ratio, stop_time_s }
+        FrameSpeed { ratio, stop_time_s, monitored_limit_mps: f64::INFINITY }
     }
 
     #[test]
@@ -1663,7 +1682,7 @@ mod speed_bounds_tests {
             for &r in &ratios {
                 let mut cond = Conditions::baseline(&cell, &scene);
                 cond.speed_ratio[t] = r;
-                cond.stop_time_s[t] = scene.stop_time(t, r, &mut scratch);
+                cond.stop_time_s[t] = scene.stop_time(t, r, f64::INFINITY, &mut scratch);
                 let fresh =
                     frames_at_or_below(&scene, &model, &cond, &[t], model.acceptable, &mut FloorCache::default());
                 assert_eq!(

@@ -9,12 +9,15 @@ use rayon::prelude::*;
 
 use crate::cell::{Cell, Grid};
 use crate::error::InputError;
+use crate::frame_bounds::{FrameBounds, frame_bounds};
 use crate::grids::{BitGrid, component_footprint};
 use crate::kinematics::{JointMap, Tcp, link_poses, pose_from_spec};
 use crate::mesh::TriMesh;
+use crate::motion_bounds::{Chains, MAX_CHAIN, PathMotion, stretch_cuts};
 use crate::rng::SplitMix64;
 use crate::robot::{JointKind, Robot};
 use crate::slowed_program::SlowedProgram;
+use crate::tcp_track::{MAX_TRACK_STRETCHES, TRACK_STEP_M, TRACK_STEP_S, TcpTrack, TrackPiece};
 use crate::trajectory::JointPath;
 
 /// Robot points slower than this cannot strike or clamp (docs/risk-model.md §4), m/s.
@@ -24,13 +27,20 @@ pub const MIN_HAZARD_SPEED_MPS: f64 = 0.01;
 /// wrong (a hundred metres is beyond any robot's reach), m.
 pub const MAX_STOP_TRAVEL_M: f64 = 100.0;
 
-/// Largest TCP travel between the samples of a frame's interval that decide whether a
-/// speed zone holds the TCP throughout, m.
-pub const TCP_HOLD_STEP_M: f64 = 0.005;
+/// How far the robot's fastest point moves, about, in one stretch of the cuts that
+/// every frame interval's bounds are built from ([`crate::frame_bounds`]), m: shorter
+/// stretches give tighter bounds at more work.
+pub const POINT_STRETCH_M: f64 = 0.01;
 
-/// Most samples of the motion between two frames (the sweep for fence hits, the TCP
-/// over a frame's interval): beyond this a trajectory moves absurdly fast between
-/// frames, and the samples get coarser rather than the work unbounded.
+/// Longest stretch of those cuts, s ([`stretch_cuts`] says why time matters too).
+pub const POINT_STRETCH_S: f64 = 0.01;
+
+/// Most stretches of those cuts: past this they get longer, not the work larger.
+pub const MAX_POINT_STRETCHES: usize = 4096;
+
+/// Most samples of the motion between two frames (the sweep for fence hits): beyond
+/// this a trajectory moves absurdly fast between frames, and the samples get coarser
+/// rather than the work unbounded.
 const MAX_INTERVAL_SAMPLES: usize = 2048;
 
 /// Points sampled on the robot surface, each on one link, in that link's frame.
@@ -150,21 +160,28 @@ pub struct Scene {
     /// World pose of every link per frame, `[t * links + l]`.
     pub link_pose: Vec<Isometry3<f64>>,
     pub points: LinkPoints,
-    /// World positions of the surface points, `[t * points + n]`.
-    pub point_pos: Vec<Point3<f64>>,
-    /// Velocities of the surface points (the larger one-sided difference), m/s.
-    pub point_vel: Vec<Vector3<f64>>,
-    /// The other one-sided difference of each point, m/s: the motion on the other side
-    /// of the frame. Contact-type checks look along both, because on a steady arc the
-    /// two are equally long and which one is "larger" is a rounding accident.
-    pub point_vel_other: Vec<Vector3<f64>>,
+    /// Each frame's interval of programmed time, s: from the frame to the next one (an
+    /// open path's last frame is its end instant). Every figure below that belongs to a
+    /// frame holds over its whole interval.
+    pub interval_s: Vec<[f64; 2]>,
+    /// The surface points over each frame's interval: boxes, highest speeds, and the
+    /// joints' highest speeds ([`FrameBounds`]).
+    pub bounds: FrameBounds,
+    /// TCP position and velocity at each frame's instant (the larger one-sided
+    /// difference), for the drawings, `inspect` and the decision process's observation.
     pub tcp_pos: Vec<Point3<f64>>,
     pub tcp_vel: Vec<Vector3<f64>>,
-    /// The fastest of the points whose speed the safety controller limits (the TCP,
-    /// and the flange and elbow where its profile says so) per frame, m/s: a zone's
-    /// speed limit acts on this.
+    /// The TCP's track, which zones and the slowed program are judged on.
+    pub track: TcpTrack,
+    /// The track pieces sharing time with each frame's interval.
+    pub frame_track: Vec<std::ops::Range<usize>>,
+    /// The highest and the lowest speed of the fastest point whose speed the safety
+    /// controller limits (the TCP, and the flange and elbow where its profile says so)
+    /// over each frame's interval, m/s.
     pub monitored_speed_mps: Vec<f64>,
-    /// Stop time T_s per frame at full speed, s.
+    pub monitored_low_mps: Vec<f64>,
+    /// Stop time T_s per frame at full speed (the joints' highest speeds over the
+    /// interval), s.
     pub stop_time_s: Vec<f64>,
     pub footprint: FootprintCloud,
     /// Workstation components (WC).
@@ -183,12 +200,6 @@ pub struct Scene {
     /// Computed when a fence is first checked ([`Scene::robot_below`]): sampling the
     /// motion between frames is most of a scene's work, and only fences need it.
     swept_lowest_m: std::sync::OnceLock<Vec<f32>>,
-    /// TCP positions over each frame's interval (half a frame step either side, within
-    /// the path's ends), sampled at most [`TCP_HOLD_STEP_M`] apart: a speed zone slows a
-    /// frame only when it holds the TCP throughout. Frame `t`'s samples are
-    /// `tcp_interval[tcp_interval_start[t]..tcp_interval_start[t + 1]]`.
-    pub tcp_interval: Vec<Point3<f64>>,
-    pub tcp_interval_start: Vec<usize>,
     pub warnings: Vec<String>,
 }
 
@@ -268,26 +279,57 @@ impl Scene {
                 format!("the robot has no {} geometry to sample surface points on", spec.geometry.name()),
             ));
         }
-        let np = points.len();
-        let mut point_pos = vec![Point3::origin(); n_frames * np];
-        point_pos.par_chunks_mut(np).enumerate().for_each(|(t, out)| {
-            let poses = &link_pose[t * nl..(t + 1) * nl];
-            for (o, (l, p)) in out.iter_mut().zip(points.link.iter().zip(&points.local)) {
-                *o = poses[*l as usize] * p;
-            }
-        });
-        check_over_grid(cell, &grid, &point_pos, &mut warnings)?;
-        let (point_vel, point_vel_other) = one_sided_differences(&point_pos, np, n_frames, frame_dt_s, &neighbours);
-
+        let chains = Chains::new(&robot);
+        if chains.longest() > MAX_CHAIN {
+            return Err(InputError::new(
+                &cell.path,
+                "robot.urdf",
+                format!(
+                    "a link lies behind {} moving joints; riskrl takes chains of at most {MAX_CHAIN}",
+                    chains.longest()
+                ),
+            ));
+        }
+        let interval_s: Vec<[f64; 2]> = (0..n_frames)
+            .map(|t| match (t + 1 < n_frames, cycle) {
+                (true, _) => [times_s[t], times_s[t + 1]],
+                (false, true) => [times_s[t], path.start_s() + path.duration_s()],
+                (false, false) => [times_s[t], times_s[t]],
+            })
+            .collect();
         let tcp_link = robot.link_index(&spec.tcp.link).unwrap_or(robot.root);
         let tcp = Tcp { link: tcp_link, offset_m: Vector3::from(spec.tcp.xyz_m) };
+        let monitored = monitored_points(cell, &robot, tcp_link, &mut warnings)?;
+        let footprint = footprint_cloud(&robot, grid.cell_m / 2.0, &mut warnings);
+        let motion = || PathMotion::new(&robot, &base, &joint_map, &path);
+        let probe: Vec<(usize, Point3<f64>)> = footprint
+            .extremes
+            .iter()
+            .map(|&i| (footprint.points.link[i] as usize, footprint.points.local[i]))
+            .collect();
+        let point_cuts = stretch_cuts(&mut motion(), &probe, POINT_STRETCH_M, POINT_STRETCH_S, MAX_POINT_STRETCHES);
+        let tcp_point = (tcp_link, Point3::from(tcp.offset_m));
+        let mut track_probe = monitored.clone();
+        track_probe.push(tcp_point);
+        let bounds =
+            frame_bounds(&chains, &motion, &interval_s, &point_cuts, &points.link, &points.local, &track_probe);
+        let track_cuts = stretch_cuts(&mut motion(), &track_probe, TRACK_STEP_M, TRACK_STEP_S, MAX_TRACK_STRETCHES);
+        let track = TcpTrack::build(&chains, &motion, &track_cuts, tcp_point, &monitored);
+        let frame_track: Vec<std::ops::Range<usize>> =
+            interval_s.iter().map(|&[from, to]| track.overlapping(from, to)).collect();
+        let over_track = |f: &dyn Fn(&TrackPiece) -> f64, fold: fn(f64, f64) -> f64, start: f64| -> Vec<f64> {
+            frame_track.iter().map(|r| track.pieces[r.clone()].iter().map(f).fold(start, fold)).collect()
+        };
+        let monitored_speed_mps = over_track(&|p| p.monitored_max_mps, f64::max, 0.0);
+        let monitored_low_mps = over_track(&|p| p.monitored_min_mps, f64::min, f64::INFINITY);
+        let centres: Vec<Point3<f64>> =
+            bounds.lo.iter().zip(&bounds.hi).map(|(a, b)| Point3::from((a.coords + b.coords) / 2.0)).collect();
+        check_over_grid(cell, &grid, &centres, &mut warnings)?;
+
         let tcp_pos: Vec<Point3<f64>> = (0..n_frames).map(|t| tcp.position(&link_pose[t * nl..(t + 1) * nl])).collect();
         let (tcp_vel, _) = one_sided_differences(&tcp_pos, 1, n_frames, frame_dt_s, &neighbours);
-        let monitored_speed_mps =
-            monitored_speeds(cell, &robot, &link_pose, &tcp_vel, tcp_link, frame_dt_s, &neighbours, &mut warnings)?;
 
         let stopping = StoppingModel::for_cell(&robot, cell);
-        let footprint = footprint_cloud(&robot, grid.cell_m / 2.0, &mut warnings);
         let wc = component_footprint(&grid, &cell.components);
 
         let mut scene = Scene {
@@ -305,20 +347,20 @@ impl Scene {
             qdot,
             link_pose,
             points,
-            point_pos,
-            point_vel,
-            point_vel_other,
+            interval_s,
+            bounds,
             tcp_pos,
             tcp_vel,
+            track,
+            frame_track,
             monitored_speed_mps,
+            monitored_low_mps,
             stop_time_s: vec![0.0; n_frames],
             footprint,
             wc,
             ro: Vec::new(),
             sro: std::sync::OnceLock::new(),
             swept_lowest_m: std::sync::OnceLock::new(),
-            tcp_interval: Vec::new(),
-            tcp_interval_start: Vec::new(),
             warnings,
         };
         let ro: Vec<BitGrid> = (0..n_frames)
@@ -329,32 +371,17 @@ impl Scene {
                 g
             })
             .collect();
-        let tcp_samples: Vec<Vec<Point3<f64>>> = (0..n_frames)
-            .into_par_iter()
-            .map(|t| {
-                let mut scratch = SweepScratch::new(&scene);
-                let half = scene.frame_dt_s / 2.0;
-                let (from, to) = (scene.times_s[t] - half, scene.times_s[t] + half);
-                let mut out = Vec::new();
-                scene.along_path(from, to, Some(&scene.tcp), &mut scratch, &mut |poses| {
-                    out.push(scene.tcp.position(poses))
-                });
-                out
-            })
-            .collect();
-        scene.tcp_interval_start.push(0);
-        for samples in tcp_samples {
-            scene.tcp_interval.extend(samples);
-            scene.tcp_interval_start.push(scene.tcp_interval.len());
-        }
         // Refuse absurd stopping data before any sweep.
         let stops: Vec<(f64, f64)> = (0..n_frames)
             .into_par_iter()
             .map(|t| {
                 let q = scene.q_at(t);
                 let mut stopped = vec![0.0; nj];
-                let stop_time = scene.stopping.stop(&scene.robot, q, scene.qdot_at(t), 1.0, &mut stopped);
-                (stop_time, scene.max_point_travel_bound(scene.poses_at(t), q, &stopped))
+                // The travel of a stop from the frame's pose; the stop time from the
+                // joints' highest speeds over its interval.
+                scene.stopping.stop(&scene.robot, q, scene.qdot_at(t), 1.0, &mut stopped);
+                let travel = scene.max_point_travel_bound(scene.poses_at(t), q, &stopped);
+                (scene.stop_time(t, 1.0, f64::INFINITY, &mut SweepScratch::new(&scene)), travel)
             })
             .collect();
         if let Some((t, (_, travel))) = stops.iter().enumerate().find(|(_, s)| s.1 > MAX_STOP_TRAVEL_M) {
@@ -433,16 +460,8 @@ impl Scene {
     /// Calls `visit` with the link poses at samples of the programmed motion from
     /// `from_s` to `to_s` (both included; times beyond the path's ends wrap round a
     /// cycle and are clipped to an open path). Samples lie so that no robot point moves
-    /// more than about one grid cell between them, or, with `tcp`, the TCP no more than
-    /// [`TCP_HOLD_STEP_M`].
-    fn along_path(
-        &self,
-        from_s: f64,
-        to_s: f64,
-        tcp: Option<&Tcp>,
-        scratch: &mut SweepScratch,
-        visit: &mut dyn FnMut(&[Isometry3<f64>]),
-    ) {
+    /// more than about one grid cell between them.
+    fn along_path(&self, from_s: f64, to_s: f64, scratch: &mut SweepScratch, visit: &mut dyn FnMut(&[Isometry3<f64>])) {
         let (start, span) = (self.path.start_s(), self.path.duration_s());
         let at = |time: f64| {
             if self.cycle { start + (time - start).rem_euclid(span) } else { time.clamp(start, start + span) }
@@ -458,28 +477,16 @@ impl Scene {
         const PIECES: usize = 8;
         let mut travel: f64 = 0.0;
         let mut prev_q = Vec::new();
-        let mut prev_tcp: Option<Point3<f64>> = None;
         for k in 0..=PIECES {
             let time = from_s + (to_s - from_s) * k as f64 / PIECES as f64;
             pose_at(time, &mut scratch.q, &mut scratch.poses);
-            match tcp {
-                Some(tcp) => {
-                    let p = tcp.position(&scratch.poses);
-                    if let Some(before) = prev_tcp {
-                        travel = travel.max((p - before).norm() * PIECES as f64);
-                    }
-                    prev_tcp = Some(p);
-                }
-                None => {
-                    if !prev_q.is_empty() {
-                        let piece = self.max_point_travel_bound(&scratch.poses, &scratch.q, &prev_q);
-                        travel = travel.max(piece * PIECES as f64);
-                    }
-                    prev_q.clone_from(&scratch.q);
-                }
+            if !prev_q.is_empty() {
+                let piece = self.max_point_travel_bound(&scratch.poses, &scratch.q, &prev_q);
+                travel = travel.max(piece * PIECES as f64);
             }
+            prev_q.clone_from(&scratch.q);
         }
-        let step_m = if tcp.is_some() { TCP_HOLD_STEP_M } else { self.grid.cell_m };
+        let step_m = self.grid.cell_m;
         // Twice as many samples as the travel asks for: the bound is taken piecewise.
         let samples = ((2.0 * travel / step_m).ceil() as usize).clamp(PIECES, MAX_INTERVAL_SAMPLES);
         for s in 0..=samples {
@@ -513,7 +520,7 @@ impl Scene {
                         }
                         let mut scratch = SweepScratch::new(self);
                         let end_s = self.times_s[t] + self.frame_dt_s;
-                        self.along_path(self.times_s[t], end_s, None, &mut scratch, &mut |poses| {
+                        self.along_path(self.times_s[t], end_s, &mut scratch, &mut |poses| {
                             self.lower_parts(poses, &mut low)
                         });
                     }
@@ -524,31 +531,22 @@ impl Scene {
         })
     }
 
-    /// Each frame's interval in programmed time, s: a frame step, half of one at the
-    /// ends of an open path, so that the intervals add up to the path's duration.
-    pub fn interval_lengths_s(&self) -> Vec<f64> {
-        let n = self.frames();
-        (0..n)
-            .map(|t| if !self.cycle && (t == 0 || t + 1 == n) { 0.5 * self.frame_dt_s } else { self.frame_dt_s })
-            .collect()
-    }
-
-    /// The program slowed to at most `caps[t]` of its speed over each frame's interval,
-    /// changing speed at `joint_acceleration_rad_s2` at most ([`SlowedProgram`]).
+    /// The program slowed to at most `caps[p]` of its speed over each piece `p` of the
+    /// TCP's track, changing speed at `joint_acceleration_rad_s2` at most
+    /// ([`SlowedProgram`]).
     pub fn slowed_program(&self, caps: &[f64], joint_acceleration_rad_s2: f64) -> SlowedProgram {
-        let fastest: Vec<f64> =
-            (0..self.frames()).map(|t| self.qdot_at(t).iter().fold(0.0f64, |m, v| m.max(v.abs()))).collect();
-        SlowedProgram::new(caps, &fastest, &self.interval_lengths_s(), self.cycle, joint_acceleration_rad_s2)
+        let fastest: Vec<f64> = self.track.pieces.iter().map(|p| p.fastest_joint_rad_s).collect();
+        SlowedProgram::new(caps, &fastest, &self.track.lengths_s(), self.cycle, joint_acceleration_rad_s2)
     }
 
     /// The program as written.
     pub fn programmed(&self) -> SlowedProgram {
-        SlowedProgram::programmed(&self.interval_lengths_s(), self.cycle)
+        SlowedProgram::programmed(&self.track.lengths_s(), self.cycle)
     }
 
-    /// TCP positions over frame `t`'s interval.
-    pub fn tcp_over_interval(&self, t: usize) -> &[Point3<f64>] {
-        &self.tcp_interval[self.tcp_interval_start[t]..self.tcp_interval_start[t + 1]]
+    /// The track pieces of frame `t`'s interval.
+    pub fn track_over(&self, t: usize) -> &[TrackPiece] {
+        &self.track.pieces[self.frame_track[t].clone()]
     }
 
     /// The stopping footprint of frame `t` with the robot at `speed_ratio` of its
@@ -581,8 +579,25 @@ impl Scene {
     }
 
     /// The stop time T_s of frame `t` at `speed_ratio` of the programmed speed, s.
-    pub fn stop_time(&self, t: usize, speed_ratio: f64, scratch: &mut SweepScratch) -> f64 {
-        self.stopping.stop(&self.robot, self.q_at(t), self.qdot_at(t), speed_ratio, &mut scratch.stopped)
+    /// The stop time T_s of frame `t` at `speed_ratio` of the programmed speed, with
+    /// the monitored points held to `monitored_limit_mps` (infinite: not held), s. It
+    /// depends on the joints' speeds only: their highest over the interval give the
+    /// longest stop that can start in it.
+    pub fn stop_time(&self, t: usize, speed_ratio: f64, monitored_limit_mps: f64, scratch: &mut SweepScratch) -> f64 {
+        let n = self.joint_count();
+        let (peaks, per_monitored) =
+            (&self.bounds.peak_qdot[t * n..(t + 1) * n], &self.bounds.peak_qdot_per_monitored[t * n..(t + 1) * n]);
+        for j in 0..n {
+            let mut v = peaks[j] * speed_ratio;
+            if monitored_limit_mps.is_finite() {
+                v = v.min(monitored_limit_mps * per_monitored[j]);
+            }
+            scratch.q[j] = v;
+        }
+        let speeds = std::mem::take(&mut scratch.q);
+        let stop = self.stopping.stop(&self.robot, self.q_at(t), &speeds, 1.0, &mut scratch.stopped);
+        scratch.q = speeds;
+        stop
     }
 
     /// An upper bound of how far any surface point moves between joint values `a`
@@ -690,36 +705,33 @@ fn one_sided_differences(
     (larger, smaller)
 }
 
-/// The fastest monitored point per frame (see [`Scene::monitored_speed_mps`]): the TCP,
-/// the origin of its link (the flange) and of the elbow link, as the profile lists them.
-#[allow(clippy::too_many_arguments)]
-fn monitored_speeds(
+/// The points besides the TCP whose speed the safety controller limits, as (link,
+/// point in the link's frame): the origin of the TCP's link (the flange) and of the
+/// elbow link, as the profile lists them.
+fn monitored_points(
     cell: &Cell,
     robot: &Robot,
-    link_pose: &[Isometry3<f64>],
-    tcp_vel: &[Vector3<f64>],
     tcp_link: usize,
-    dt: f64,
-    neighbours: &(dyn Fn(usize) -> (Option<usize>, Option<usize>) + Sync),
     warnings: &mut Vec<String>,
-) -> Result<Vec<f64>, InputError> {
+) -> Result<Vec<(usize, Point3<f64>)>, InputError> {
     use crate::controller::MonitoredPoint;
     let profile = &cell.controller;
-    let frames = tcp_vel.len();
-    let nl = robot.links.len();
-    let mut links = Vec::new();
+    let mut points = Vec::new();
     for point in &profile.monitored_points {
         match point {
             MonitoredPoint::Tcp => {}
-            MonitoredPoint::Flange => links.push(tcp_link),
+            MonitoredPoint::Flange => points.push((tcp_link, Point3::origin())),
             MonitoredPoint::Elbow => match &profile.elbow_link {
-                Some(name) => links.push(robot.link_index(name).ok_or_else(|| {
-                    InputError::new(
-                        &cell.path,
-                        "safety_controller.elbow_link",
-                        format!("the robot has no link `{name}`"),
-                    )
-                })?),
+                Some(name) => points.push((
+                    robot.link_index(name).ok_or_else(|| {
+                        InputError::new(
+                            &cell.path,
+                            "safety_controller.elbow_link",
+                            format!("the robot has no link `{name}`"),
+                        )
+                    })?,
+                    Point3::origin(),
+                )),
                 None => warnings.push(format!(
                     "the safety controller `{}` also limits the elbow's speed; name the elbow's link in `safety_controller.elbow_link` so that the slowed program keeps the elbow within the limit too (riskrl now slows for the other points only)",
                     profile.preset.name()
@@ -727,16 +739,7 @@ fn monitored_speeds(
             },
         }
     }
-    let mut speed: Vec<f64> = tcp_vel.iter().map(|v| v.norm()).collect();
-    for link in links {
-        let origin: Vec<Point3<f64>> =
-            (0..frames).map(|t| Point3::from(link_pose[t * nl + link].translation.vector)).collect();
-        let (vel, _) = one_sided_differences(&origin, 1, frames, dt, neighbours);
-        for (s, v) in speed.iter_mut().zip(&vel) {
-            *s = s.max(v.norm());
-        }
-    }
-    Ok(speed)
+    Ok(points)
 }
 
 /// The frames before and after `t` among `frames`: round the ends in a cycle, none

@@ -2,6 +2,15 @@
 
 use crate::cell::{Interpolation, Waypoints};
 
+/// The frame count that refines `frames` by halving every frame interval: twice the
+/// frames for a cycle (N intervals), 2N − 1 for an open path (N − 1 intervals, both ends
+/// kept). Only such a count keeps every old frame time and splits every interval in
+/// two, so that each new interval lies within an old one — what makes the interval
+/// bounds of a finer count lie within those of the coarser (docs/risk-model.md §9.2).
+pub fn finer_frames(frames: usize, cycle: bool) -> usize {
+    if cycle { 2 * frames } else { 2 * frames - 1 }
+}
+
 /// A joint-space path through the waypoints, evaluable at any time of the cycle.
 #[derive(Debug, Clone)]
 pub struct JointPath {
@@ -65,6 +74,128 @@ impl JointPath {
             if let Some(m) = self.second.get(j) {
                 *o += ((a * a * a - a) * m[i] + (b * b * b - b) * m[i + 1]) * h * h / 6.0;
             }
+        }
+    }
+}
+
+/// What one joint does over a stretch of the path that lies within one waypoint
+/// segment: the exact figures of the interpolating polynomial, which the bounds of
+/// docs/risk-model.md §9.2 are built from.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct JointSpan {
+    /// Total variation ∫|q̇| dt: the distance the joint moves, turning points counted
+    /// both ways, rad (or m).
+    pub travel: f64,
+    /// Largest |q̇| over the stretch, rad/s (or m/s).
+    pub peak_speed: f64,
+    /// Largest |q̈| over the stretch, rad/s² (or m/s²).
+    pub peak_acceleration: f64,
+    /// q̇ at the stretch's start and end, taken inside the segment (a linear path's
+    /// speed jumps at a waypoint), rad/s (or m/s).
+    pub speed_from: f64,
+    pub speed_to: f64,
+}
+
+impl JointSpan {
+    /// The span of a joint that moves `factor` times as much as this one (a mimic
+    /// joint).
+    pub fn scaled(&self, factor: f64) -> JointSpan {
+        JointSpan {
+            travel: self.travel * factor.abs(),
+            peak_speed: self.peak_speed * factor.abs(),
+            peak_acceleration: self.peak_acceleration * factor.abs(),
+            speed_from: self.speed_from * factor,
+            speed_to: self.speed_to * factor,
+        }
+    }
+}
+
+impl JointPath {
+    /// The waypoint segment `[t_i, t_{i+1}]` that time `t_s` lies in (the last one at
+    /// the path's end).
+    pub fn segment_at(&self, t_s: f64) -> usize {
+        let ts = &self.times_s;
+        match ts.partition_point(|&x| x <= t_s) {
+            0 => 0,
+            p => (p - 1).min(ts.len() - 2),
+        }
+    }
+
+    /// [`JointSpan`] of every trajectory column over `[from_s, to_s]`, which must lie
+    /// within waypoint segment `segment` (from ≤ to), into `out`.
+    pub fn segment_span(&self, segment: usize, from_s: f64, to_s: f64, out: &mut [JointSpan]) {
+        let ts = &self.times_s;
+        let (t0, h) = (ts[segment], ts[segment + 1] - ts[segment]);
+        let (ba, bb) = (((from_s - t0) / h).clamp(0.0, 1.0), ((to_s - t0) / h).clamp(0.0, 1.0));
+        for (j, o) in out.iter_mut().enumerate() {
+            let y = &self.values[j];
+            let slope = (y[segment + 1] - y[segment]) / h;
+            *o = match self.second.get(j) {
+                None => JointSpan {
+                    travel: slope.abs() * (bb - ba) * h,
+                    peak_speed: slope.abs(),
+                    peak_acceleration: 0.0,
+                    speed_from: slope,
+                    speed_to: slope,
+                },
+                Some(m) => {
+                    let (mi, mj) = (m[segment], m[segment + 1]);
+                    // With B = (t − t_i)/h: q̇ = c2·B² + c1·B + c0, q̈ = (1 − B)·m_i + B·m_j.
+                    let c2 = h * (mj - mi) / 2.0;
+                    let c1 = h * mi;
+                    let c0 = slope - h * (2.0 * mi + mj) / 6.0;
+                    let speed = |b: f64| (c2 * b + c1) * b + c0;
+                    let value = |b: f64| {
+                        let a = 1.0 - b;
+                        a * y[segment]
+                            + b * y[segment + 1]
+                            + ((a * a * a - a) * mi + (b * b * b - b) * mj) * h * h / 6.0
+                    };
+                    // The turning points of q inside the stretch split it into
+                    // monotone pieces, whose travels are their value changes.
+                    let mut cuts = [ba, bb, bb, bb];
+                    let mut k = 1;
+                    if c2 != 0.0 {
+                        let disc = c1 * c1 - 4.0 * c2 * c0;
+                        if disc > 0.0 {
+                            let r = disc.sqrt();
+                            let (mut x, mut z) = ((-c1 - r) / (2.0 * c2), (-c1 + r) / (2.0 * c2));
+                            if x > z {
+                                std::mem::swap(&mut x, &mut z);
+                            }
+                            for root in [x, z] {
+                                if root > ba && root < bb {
+                                    cuts[k] = root;
+                                    k += 1;
+                                }
+                            }
+                        }
+                    } else if c1 != 0.0 {
+                        let root = -c0 / c1;
+                        if root > ba && root < bb {
+                            cuts[k] = root;
+                            k += 1;
+                        }
+                    }
+                    cuts[k] = bb;
+                    let travel: f64 = (0..k).map(|i| (value(cuts[i + 1]) - value(cuts[i])).abs()).sum();
+                    let mut peak = speed(ba).abs().max(speed(bb).abs());
+                    if c2 != 0.0 {
+                        let vertex = -c1 / (2.0 * c2);
+                        if vertex > ba && vertex < bb {
+                            peak = peak.max(speed(vertex).abs());
+                        }
+                    }
+                    let accel = |b: f64| ((1.0 - b) * mi + b * mj).abs();
+                    JointSpan {
+                        travel,
+                        peak_speed: peak,
+                        peak_acceleration: accel(ba).max(accel(bb)),
+                        speed_from: speed(ba),
+                        speed_to: speed(bb),
+                    }
+                }
+            };
         }
     }
 }

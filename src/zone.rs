@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 pub const ZONE_MAX_HEIGHT_M: f64 = 2.5;
 
 /// An axis-aligned TCP speed-monitoring zone (m), active during `active` (s) or the
-/// whole cycle.
+/// whole cycle, with its speed limit where the file sets one.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TcpZone {
@@ -19,6 +19,13 @@ pub struct TcpZone {
     pub max_m: [f64; 3],
     #[serde(default, rename = "active", skip_serializing_if = "Option::is_none")]
     pub active_s: Option<[f64; 2]>,
+    /// The speed limit the safety controller holds the monitored points to in the
+    /// zone, m/s, as it is to be set. Without one riskrl finds the highest limit (in
+    /// whole mm/s) that makes the zone's frames acceptable, and says it; proposals write
+    /// the limit they were judged with, so that a file means the same at every frame
+    /// count.
+    #[serde(default, rename = "speed_limit", skip_serializing_if = "Option::is_none")]
+    pub speed_limit_mps: Option<f64>,
 }
 
 impl TcpZone {

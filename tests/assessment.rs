@@ -174,9 +174,9 @@ proptest! {
             let before = lf.get(key).copied().unwrap_or(0);
             prop_assert!(*level <= before, "{key:?}: {before} → {level} at k = {k}");
         }
-        for (a, b) in slow.assessment.r_grid.iter().zip(&fast.assessment.r_grid) {
-            prop_assert!(a <= b);
-        }
+        // (The risk grid is not compared: it shows each contact at the centre of the
+        // box that holds its point over the frame's interval, and the slower program's
+        // boxes are cut at other times.)
     }
 }
 
@@ -200,7 +200,7 @@ fn moving_an_area_away_never_raises_risk_and_far_away_there_is_none() {
     let station = |r: &Report| r.hazards.iter().filter(|h| h.area == "station").map(|h| h.risk).max().unwrap_or(0);
     let first = run(&station_at(0.55));
     // The robot never reaches beyond this x: the station only moves away from it.
-    let max_x = first.scene.point_pos.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+    let max_x = first.scene.bounds.hi.iter().map(|p| p.x).fold(f64::MIN, f64::max);
     assert!(max_x < 0.55, "robot reaches x = {max_x}");
     let mut previous = station(&first.report);
     assert!(previous > 0, "the station must start within reach");

@@ -177,6 +177,7 @@ fn a_tiny_zone_round_one_frames_tcp_slows_nothing() {
         min_m: [p.x - 0.001, p.y - 0.001, p.z - 0.001],
         max_m: [p.x + 0.001, p.y + 0.001, p.z + 0.001],
         active_s: None,
+        speed_limit_mps: None,
     };
     assert!(zone.contains(&p));
     let applied = apply_measures(&cell, &scene, &model, &[Measure::TcpZone(zone)]);
@@ -187,7 +188,12 @@ fn a_tiny_zone_round_one_frames_tcp_slows_nothing() {
     );
     assert!(applied.assessment.speed_ratio.iter().all(|&r| r == 1.0));
     // A zone round the whole motion holds every frame.
-    let all = riskrl::measures::TcpZone { min_m: [-1.6, -1.6, 0.0], max_m: [1.6, 1.6, 2.5], active_s: None };
+    let all = riskrl::measures::TcpZone {
+        min_m: [-1.6, -1.6, 0.0],
+        max_m: [1.6, 1.6, 2.5],
+        active_s: None,
+        speed_limit_mps: None,
+    };
     let applied = apply_measures(&cell, &scene, &model, &[Measure::TcpZone(all)]);
     assert_eq!(applied.zones[0].frames.len(), scene.frames());
 }

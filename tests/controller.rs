@@ -16,13 +16,13 @@ fn example(name: &str) -> (Cell, Scene, RiskModel) {
     (cell, scene, model)
 }
 
-/// The bounding box of the TCP's path over frame `t`'s interval.
+/// The bounding box of the balls that hold the TCP over frame `t`'s interval.
 fn path_box(scene: &Scene, t: usize) -> ([f64; 3], [f64; 3]) {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in scene.tcp_over_interval(t) {
+    for p in scene.track_over(t) {
         for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
+            lo[k] = lo[k].min(p.tcp_centre[k] - p.tcp_radius_m);
+            hi[k] = hi[k].max(p.tcp_centre[k] + p.tcp_radius_m);
         }
     }
     (lo, hi)
@@ -42,6 +42,7 @@ fn a_zone_narrower_than_twice_the_tolerance_never_holds_a_frame() {
             min_m: [mid - tol + 0.0005, lo[1] - 0.2, (lo[2] - 0.2).max(0.0)],
             max_m: [mid + tol - 0.0005, hi[1] + 0.2, hi[2] + 0.2],
             active_s: None,
+            speed_limit_mps: None,
         };
         assert!(!zone_holds(&scene, profile, &bounds, &narrow, t), "frame {t}: a zone 2·tol wide held the TCP");
         // The same zone grown to the path plus the tolerance (and a millimetre) holds.
@@ -49,6 +50,7 @@ fn a_zone_narrower_than_twice_the_tolerance_never_holds_a_frame() {
             min_m: [lo[0] - tol - 0.001, narrow.min_m[1], narrow.min_m[2]],
             max_m: [hi[0] + tol + 0.001, narrow.max_m[1], narrow.max_m[2]],
             active_s: None,
+            speed_limit_mps: None,
         };
         assert!(zone_holds(&scene, profile, &bounds, &wide, t), "frame {t}: the path plus the tolerance did not hold");
         // The path just inside the zone as written, but within the tolerance: not held,
@@ -57,9 +59,10 @@ fn a_zone_narrower_than_twice_the_tolerance_never_holds_a_frame() {
             min_m: [lo[0] - 0.001, narrow.min_m[1], narrow.min_m[2]],
             max_m: [hi[0] + 0.001, narrow.max_m[1], narrow.max_m[2]],
             active_s: None,
+            speed_limit_mps: None,
         };
         assert!(!zone_holds(&scene, profile, &bounds, &tight, t));
-        assert!(zone_slows(&scene, profile, &bounds, &tight, t));
+        assert!(scene.track_over(t).iter().any(|p| zone_slows(&scene, profile, &bounds, &tight, p)));
     }
 }
 
@@ -72,11 +75,10 @@ fn a_switched_zone_does_not_hold_the_frames_within_its_transition_time() {
     assert!(tr > 0.5, "the generic profile takes UR's 500 ms and the PLC's chain");
     // The whole cell (the TCP is always inside), switched on at 1.0 s and off at 5.0 s.
     let (a, b) = (1.0, 5.0);
-    let zone = TcpZone { min_m: bounds.min_m, max_m: bounds.max_m, active_s: Some([a, b]) };
-    let half = scene.frame_dt_s / 2.0;
+    let zone = TcpZone { min_m: bounds.min_m, max_m: bounds.max_m, active_s: Some([a, b]), speed_limit_mps: None };
     let mut held = 0;
     for t in 0..scene.frames() {
-        let (from, to) = (scene.times_s[t] - half, scene.times_s[t] + half);
+        let [from, to] = scene.interval_s[t];
         let holds = zone_holds(&scene, profile, &bounds, &zone, t);
         if from < a + tr - 1e-9 || to > b + 1e-9 {
             assert!(
@@ -87,12 +89,14 @@ fn a_switched_zone_does_not_hold_the_frames_within_its_transition_time() {
             assert!(holds, "frame {t} ({from:.3}–{to:.3} s) lies within [{}, {b}] s", a + tr);
             held += 1;
         }
-        // The program keeps within the limit from the switch-on to the switch-off plus
-        // the transition.
-        let slows = zone_slows(&scene, profile, &bounds, &zone, t);
-        assert_eq!(slows, to >= a - 1e-9 && from <= b + tr + 1e-9, "frame {t}");
     }
     assert!(held > 0);
+    // The program keeps within the limit from the switch-on to the switch-off plus
+    // the transition, on the track's pieces.
+    for p in &scene.track.pieces {
+        let slows = zone_slows(&scene, profile, &bounds, &zone, p);
+        assert_eq!(slows, p.to_s >= a - 1e-9 && p.from_s <= b + tr + 1e-9, "piece {:.4}–{:.4} s", p.from_s, p.to_s);
+    }
 }
 
 #[test]
@@ -102,8 +106,8 @@ fn the_configured_limit_never_exceeds_the_assessed_speed_less_the_tolerance() {
         let tol = cell.controller.speed_tolerance_mps;
         let bounds = cell.zone_bounds();
         let zones = [
-            TcpZone { min_m: bounds.min_m, max_m: bounds.max_m, active_s: None },
-            TcpZone { min_m: [0.0, -0.6, 0.5], max_m: [1.0, 0.6, 1.3], active_s: None },
+            TcpZone { min_m: bounds.min_m, max_m: bounds.max_m, active_s: None, speed_limit_mps: None },
+            TcpZone { min_m: [0.0, -0.6, 0.5], max_m: [1.0, 0.6, 1.3], active_s: None, speed_limit_mps: None },
         ];
         for zone in zones {
             let applied = apply_measures(&cell, &scene, &model, &[Measure::TcpZone(zone)]);
@@ -113,23 +117,30 @@ fn the_configured_limit_never_exceeds_the_assessed_speed_less_the_tolerance() {
             // Rounded down to whole mm/s, as a controller takes it.
             assert!(((limit * 1000.0).round() - limit * 1000.0).abs() < 1e-9, "{name}: {limit}");
             for &t in &status.frames {
-                let programmed = scene.monitored_speed_mps[t];
-                let assessed = applied.assessment.speed_ratio[t] * programmed;
-                // The assessment covers whatever the controller lets through: the limit
-                // plus its tolerance, or the programmed speed where that is lower.
-                assert!(assessed + 1e-12 >= programmed.min(limit + tol), "{name} frame {t}");
-                if programmed > limit + tol {
-                    assert!(limit <= assessed - tol + 1e-12, "{name} frame {t}: limit {limit} over {assessed} - {tol}");
-                }
+                // The monitored points are assessed at the limit plus its tolerance...
+                assert_eq!(applied.conditions.monitored_limit_mps[t], limit + tol, "{name} frame {t}");
+                // ...and the robot as a whole at a ratio that lets them reach it where
+                // they are slowest over the interval (or at the programmed speed).
+                let slowest = scene.monitored_low_mps[t];
+                let assessed = applied.assessment.speed_ratio[t] * slowest;
+                assert!(assessed + 1e-12 >= slowest.min(limit + tol), "{name} frame {t}");
             }
-            // The program keeps within the limit wherever the zone slows it.
+            // The program keeps within the limit wherever the zone slows it: on every
+            // piece of the TCP's track it may be seen inside, at both ends of the piece.
             let program = &applied.assessment.program;
-            for &t in &status.slowed_frames {
-                let next = if scene.cycle { (t + 1) % scene.frames() } else { t + 1 };
-                for s in [program.boundary_ratio[t], program.boundary_ratio[next]] {
-                    assert!(s * scene.monitored_speed_mps[t] <= limit + 1e-9, "{name} frame {t}");
+            let pieces = &scene.track.pieces;
+            let mut slowed = 0;
+            for (p, piece) in pieces.iter().enumerate() {
+                if !zone_slows(&scene, &cell.controller, &bounds, &zone, piece) {
+                    continue;
+                }
+                slowed += 1;
+                let next = if scene.cycle { (p + 1) % pieces.len() } else { p + 1 };
+                for s in [program.boundary_ratio[p], program.boundary_ratio[next]] {
+                    assert!(s * piece.monitored_max_mps <= limit + 1e-9, "{name} piece {p}");
                 }
             }
+            assert!(slowed > 0, "{name}");
             // The ramps cost time the instant model did not count.
             if program.slowest() < 1.0 {
                 assert!(program.cycle_time_s > program.instant_cycle_time_s, "{name}");
@@ -177,13 +188,18 @@ fn under_ur_e_series_a_box_fails_and_says_why_and_a_plane_is_configured() {
     let scene = Scene::build(&cell).unwrap();
     let model = RiskModel::new(&cell, &scene).unwrap();
     let bounds = cell.zone_bounds();
-    let boxed = TcpZone { min_m: [0.0, -0.6, 0.5], max_m: [1.0, 0.6, 1.3], active_s: None };
+    let boxed = TcpZone { min_m: [0.0, -0.6, 0.5], max_m: [1.0, 0.6, 1.3], active_s: None, speed_limit_mps: None };
     let applied = apply_measures(&cell, &scene, &model, &[Measure::TcpZone(boxed)]);
     let checks = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio);
     let conform = checks.iter().find(|c| c.id == "zones_within_controller").unwrap();
     assert!(!conform.passed && conform.detail.contains("only half-spaces"), "{}", conform.detail);
     // Below a plane at z = 1.3 m: one face inside the cell, configured as that plane.
-    let plane = TcpZone { min_m: bounds.min_m, max_m: [bounds.max_m[0], bounds.max_m[1], 1.3], active_s: None };
+    let plane = TcpZone {
+        min_m: bounds.min_m,
+        max_m: [bounds.max_m[0], bounds.max_m[1], 1.3],
+        active_s: None,
+        speed_limit_mps: None,
+    };
     let applied = apply_measures(&cell, &scene, &model, &[Measure::TcpZone(plane)]);
     let status = &applied.zones[0];
     assert!(status.nonconformity.is_none());
@@ -198,7 +214,7 @@ fn an_exact_controller_credits_what_a_tolerant_one_does_not() {
     // holds, the exact one holds too (the tolerance only ever takes frames away).
     let (cell, scene, _) = example("direct-collaboration");
     let exact = with_controller("direct-collaboration", "{ position_tolerance: 0.0 }").unwrap();
-    let zone = TcpZone { min_m: [0.0, -0.6, 0.7], max_m: [1.0, 0.6, 0.95], active_s: None };
+    let zone = TcpZone { min_m: [0.0, -0.6, 0.7], max_m: [1.0, 0.6, 0.95], active_s: None, speed_limit_mps: None };
     let bounds = cell.zone_bounds();
     let mut fewer = false;
     for t in 0..scene.frames() {
@@ -220,8 +236,18 @@ fn the_limit_found_does_not_depend_on_where_the_search_starts() {
     for name in ["workspace-sharing", "direct-collaboration"] {
         let (cell, scene, model) = example(name);
         let zones = [
-            Measure::TcpZone(TcpZone { min_m: [0.0, -0.6, 0.5], max_m: [1.0, 0.6, 1.3], active_s: None }),
-            Measure::TcpZone(TcpZone { min_m: [-1.0, -0.4, 0.6], max_m: [0.2, 1.0, 1.6], active_s: None }),
+            Measure::TcpZone(TcpZone {
+                min_m: [0.0, -0.6, 0.5],
+                max_m: [1.0, 0.6, 1.3],
+                active_s: None,
+                speed_limit_mps: None,
+            }),
+            Measure::TcpZone(TcpZone {
+                min_m: [-1.0, -0.4, 0.6],
+                max_m: [0.2, 1.0, 1.6],
+                active_s: None,
+                speed_limit_mps: None,
+            }),
         ];
         let cold = apply_measures(&cell, &scene, &model, &zones);
         let limits = |a: &riskrl::measures::Applied| a.zones.iter().map(|z| z.speed_limit_mps).collect::<Vec<_>>();

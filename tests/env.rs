@@ -270,24 +270,24 @@ fn the_reward_of_a_whole_grid_zone_is_the_documented_formula() {
     let (k, w) = (&spec.cell.file.reward, &spec.cell.file.cost);
     let (base, new) = (&spec.baseline, env.figures());
     assert!(base.po_sum > 0.0 && spec.baseline_r_entries > 0, "the cell has risks to remove");
-    // Cycle time: the whole-grid zone slows every frame to at most its limit over the
-    // fastest monitored point (docs/risk-model.md §10.4); the slowed program holds s at
-    // the frame-interval boundaries, and an interval of programmed length L takes
-    // 2L / (s₀ + s₁); L = Δt, ½ Δt at the two ends of the open path.
+    // Cycle time: the whole-grid zone slows the whole path to at most its limit over
+    // the fastest monitored point (docs/risk-model.md §10.4), on every piece of the TCP's
+    // track; the slowed program holds s at the pieces' boundaries, and a piece of
+    // programmed length L takes 2L / (s₀ + s₁).
     let scene = &spec.scene;
     let n = scene.frames();
-    let weight = |t: usize| if t == 0 || t == n - 1 { 0.5 } else { 1.0 };
     let zone = &env.applied().zones[0];
     assert_eq!(zone.slowed_frames.len(), n, "the whole grid slows every frame");
+    let pieces = &scene.track.pieces;
     let s = &env.applied().assessment.program.boundary_ratio;
-    assert_eq!(s.len(), n + 1, "an open path has a boundary more than frames");
-    for t in 0..n {
-        let cap = (zone.speed_limit_mps / scene.monitored_speed_mps[t]).min(1.0);
-        assert!(s[t] <= cap + 1e-12 && s[t + 1] <= cap + 1e-12, "frame {t} runs faster than its limit");
+    assert_eq!(s.len(), pieces.len() + 1, "an open path has a boundary more than pieces");
+    for (p, piece) in pieces.iter().enumerate() {
+        let cap = (zone.speed_limit_mps / piece.monitored_max_mps).min(1.0);
+        assert!(s[p] <= cap + 1e-12 && s[p + 1] <= cap + 1e-12, "piece {p} runs faster than its limit");
     }
-    let ct: f64 = (0..n).map(|t| weight(t) * scene.frame_dt_s * 2.0 / (s[t] + s[t + 1])).sum();
-    let ct0: f64 = (0..n).map(|t| weight(t) * scene.frame_dt_s).sum();
-    assert!((ct0 - 4.68).abs() < 1e-9, "the trapezoid spans the path: {ct0}");
+    let ct: f64 = pieces.iter().enumerate().map(|(p, piece)| piece.duration_s() * 2.0 / (s[p] + s[p + 1])).sum();
+    let ct0: f64 = pieces.iter().map(|piece| piece.duration_s()).sum();
+    assert!((ct0 - 4.68).abs() < 1e-9, "the pieces span the path: {ct0}");
     assert!(s.iter().any(|r| *r < 1.0), "the zone slows the robot");
     let cycle_increase = ct / ct0 - 1.0;
     // Floor: the mean over frames of the accessible share of the floor not covered

@@ -60,8 +60,9 @@ fn a_fence_close_to_the_robot_path_creates_clamping_hazards() {
     let applied = apply_measures(&cell, &scene, &model, &[close]);
     assert!(applied.barrier_hits.is_empty(), "the fence stands clear of the robot");
     assert!(fence_clamps(&applied), "no clamping against the fence");
-    // The same fence far from the robot clamps nobody.
-    let far = Measure::PhysicalBarrier(PhysicalBarrier { points: vec![[-0.6, 1.45], [0.6, 1.45]] });
+    // The same fence at the grid's edge, beyond the largest gap (the chest's) plus the
+    // stopping travel from anywhere the arm is, clamps nobody.
+    let far = Measure::PhysicalBarrier(PhysicalBarrier { points: vec![[-0.6, 1.58], [0.6, 1.58]] });
     assert!(!fence_clamps(&apply_measures(&cell, &scene, &model, &[far])));
 }
 
@@ -145,7 +146,7 @@ proptest! {
     fn a_tcp_zone_never_raises_a_risk_level(x0 in -1.5f64..1.0, y0 in -1.5f64..1.0, w in 0.2f64..1.5, h in 0.2f64..1.5, z0 in 0.0f64..1.2) {
         let (cell, scene, model) = example("workspace-sharing");
         let base = assess(&scene, &model, &Conditions::baseline(&cell, &scene));
-        let zone = Measure::TcpZone(TcpZone { min_m: [x0, y0, z0], max_m: [(x0 + w).min(1.6), (y0 + h).min(1.6), 2.0], active_s: None });
+        let zone = Measure::TcpZone(TcpZone { min_m: [x0, y0, z0], max_m: [(x0 + w).min(1.6), (y0 + h).min(1.6), 2.0], active_s: None, speed_limit_mps: None });
         let a = apply_measures(&cell, &scene, &model, &[zone]);
         for (t, (with, without)) in levels(&a.assessment).iter().zip(levels(&base)).enumerate() {
             prop_assert!(*with <= without, "frame {}: {} → {}", t, without, with);

@@ -32,9 +32,9 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
 /// Two zones that `verify` accepted at the cell's 40 frames and that failed at 80 (found
 /// by a local search that had only `verify` as its oracle) before zones were judged as
 /// the safety controller carries them out. With the controller's 40 mm position
-/// tolerance they hold fewer frames, and the file is refused at 40 and at 80 frames
-/// alike: the verdict settles at the first count whose double agrees, and the report
-/// says which frames the tolerance leaves uncredited.
+/// tolerance they hold fewer frames, and the file is refused at every count assessed
+/// (the frame intervals bounded, a finer count finds no less), and the report says
+/// which frames the tolerance leaves uncredited.
 #[test]
 fn a_file_accepted_only_by_sampling_is_refused_once_the_tolerance_counts() {
     let cell = example("workspace-sharing").to_string_lossy().into_owned();
@@ -47,7 +47,7 @@ fn a_file_accepted_only_by_sampling_is_refused_once_the_tolerance_counts() {
         .iter()
         .map(|t| (t["frames"].as_u64().unwrap(), t["accepted"].as_bool().unwrap()))
         .collect();
-    assert_eq!(trials, [(40, false), (80, false)], "{stderr}");
+    assert!(trials.iter().all(|&(_, accepted)| !accepted), "{trials:?} {stderr}");
     assert_eq!(json["summary"]["accepted"], false);
     let uncredited: usize = json["measures"]
         .as_array()

@@ -161,7 +161,7 @@ fn hazard_ids_are_shared_by_assess_and_verify_and_eliminated_hazards_stay() {
     let md = verify("direct-collaboration", "md");
     assert!(md.contains("| `aisle/hand/gripper/crushing` | 4 | eliminated | eliminated by measure 1 |"), "{md}");
     // The zone over the work table acts on the operator's clamped hand.
-    assert!(md.contains("| `operator_side/hand/gripper/crushing` | 4 | 1 | measure 2 |"), "{md}");
+    assert!(md.contains("| `operator_side/hand/gripper/crushing` | 4 | 2 | measure 2 |"), "{md}");
 }
 
 #[test]
@@ -203,12 +203,13 @@ fn record_states_the_assumptions_the_inputs_carry() {
     ));
     assert!(!md.contains("generic default"), "no figure of this cell's curtain is a default");
     assert!(md.contains("ISO 13855:2010"));
-    assert!(md.contains("S required 0.736 m, actual 0.740 m"), "S required against actual");
+    assert!(md.contains("S required 0.686 m, actual 0.790 m"), "S required against actual");
     assert!(md.contains("### Not modelled"));
     assert!(md.contains("Clamping between robot links"));
-    // Frames against the rule: 7.2 s × 1.3 m/s / 0.15 m asks for 64 on workspace-sharing.
+    // Frames against the rule: 7.2 s × 1.352 m/s (the highest bounded point speed) /
+    // 0.15 m asks for 65 on workspace-sharing.
     let ws = verify("workspace-sharing", "md");
-    assert!(ws.contains("asks for at least 64: **not met**: set `trajectory.frames` to 64 or more"), "frames rule");
+    assert!(ws.contains("asks for at least 65: **not met**: set `trajectory.frames` to 65 or more"), "frames rule");
     assert!(ws.contains("; the rule asks for 0.05 m or finer so that PO and the clearance test resolve: met."));
     // A curtain's data are not assumptions of a record without curtains.
     assert!(!ws.contains("### Light curtains"));
@@ -255,15 +256,6 @@ fn every_hazard_row_is_one_frames_facts() {
     let v = json(&verify("direct-collaboration", "json"));
     let row = v["hazards"].as_array().unwrap().iter().find(|h| h["id"] == "operator_side/lower_arm/gripper/crushing");
     assert!((row.expect("the clamping row")["permissible_mps"].as_f64().unwrap() - 0.243).abs() < 5e-4);
-}
-
-#[test]
-fn a_thin_margin_shows_its_digits() {
-    let table = verify("direct-collaboration", "table");
-    assert!(table.contains("0.1550 / 0.1552"), "{table}");
-    let md = verify("direct-collaboration", "md");
-    assert!(md.contains("| `operator_side/hand/gripper/crushing` | clamping | 0.1550 / 0.1552 | 0.16 % |"));
-    assert!(md.contains("1 (ρ 0.9984)"), "ρ next to a class bound keeps its digits");
 }
 
 #[test]

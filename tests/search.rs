@@ -56,8 +56,14 @@ fn proposal_passes_fresh_verify(name: &str) {
     let search = &json["search"];
     assert_eq!(search["method"], "cem");
     assert!(search["assessments"].as_u64().unwrap() > 0);
-    let first = search["first_accepted_s"].as_f64().expect("time to the first accepted proposal");
-    eprintln!("{name}: first accepted after {first:.2} s, whole run {took:.1?}");
+    // The search's own first accepted candidate, if it found one within the budget (the
+    // proposal may come from polishing the whole-grid zone instead).
+    match search["first_accepted_s"].as_f64() {
+        Some(first) => {
+            eprintln!("{name}: the search's first accepted candidate after {first:.2} s, whole run {took:.1?}")
+        }
+        None => eprintln!("{name}: accepted from polish alone, whole run {took:.1?}"),
+    }
     let picture = std::fs::read_to_string(&svg).unwrap();
     assert!(picture.contains("without measures") && picture.contains("with the proposed measures"));
     let (code, stdout, stderr, _) = run_bounded(&["verify", &cell, "--measures", &out], HANG_LIMIT);
@@ -190,7 +196,8 @@ fn eval_on_a_small_folder_gives_well_formed_json_and_a_plot() {
             assert!(r.get(key).is_some(), "no `{key}` in {r}");
         }
         assert_eq!(r["accepted"] == true, r["failing_checks"].as_array().unwrap().is_empty(), "{r}");
-        assert_eq!(r["accepted"] == true, r["first_accepted_s"].is_number(), "{r}");
+        // A proposer that found an accepted candidate leads to an accepted proposal.
+        assert!(!r["first_accepted_s"].is_number() || r["accepted"] == true, "{r}");
     }
     let names: Vec<&str> = rows.iter().map(|r| r["cell"].as_str().unwrap()).collect();
     assert_eq!(names, ["direct-collaboration", "ur5e-test", "workspace-sharing"], "sorted by file");

@@ -97,12 +97,18 @@ pub(super) fn build(planted: &Planted, cell: &Cell, scene: &Scene, baseline: &Re
         Planted::HandOverZone { place_row } => {
             let frames = hand_over_frames(scene, baseline, times[*place_row])?;
             let (first, last) = (frames[0], frames[frames.len() - 1]);
-            let half = scene.frame_dt_s / 2.0;
-            // Switched on early enough for its limits to be in force by the first frame.
-            let on = scene.times_s[first] - half - cell.controller.switch_transition_s;
-            let window = [floor_ms(on).max(t0), ceil_ms(scene.times_s[last] + half).min(t_end)];
-            let zone =
-                tcp_box(cell, frames.iter().flat_map(|&t| scene.tcp_over_interval(t).iter().copied()), Some(window));
+            // Switched on early enough for its limits to be in force from the first
+            // frame's interval on, to the end of the last one's.
+            let on = scene.interval_s[first][0] - cell.controller.switch_transition_s;
+            let window = [floor_ms(on).max(t0), ceil_ms(scene.interval_s[last][1]).min(t_end)];
+            // Every ball the TCP's track keeps it in over those intervals.
+            let corners = frames.iter().flat_map(|&t| {
+                scene.track_over(t).iter().flat_map(|p| {
+                    let r = nalgebra::Vector3::repeat(p.tcp_radius_m);
+                    [p.tcp_centre - r, p.tcp_centre + r]
+                })
+            });
+            let zone = tcp_box(cell, corners, Some(window));
             Ok(Reference {
                 measures: vec![Measure::TcpZone(zone)],
                 why: vec![format!(
@@ -219,7 +225,11 @@ fn tcp_box(
     let margin = ZONE_MARGIN_M + cell.controller.position_tolerance_m;
     let min_m = std::array::from_fn(|k| floor_mm(lo[k] - margin).max(floor[k]));
     let max_m = std::array::from_fn(|k| ceil_mm(hi[k] + margin).min(ceiling[k]));
-    crate::controller::fit_zone(&TcpZone { min_m, max_m, active_s }, &cell.controller, &cell.zone_bounds())
+    crate::controller::fit_zone(
+        &TcpZone { min_m, max_m, active_s, speed_limit_mps: None },
+        &cell.controller,
+        &cell.zone_bounds(),
+    )
 }
 
 fn floor_mm(v: f64) -> f64 {

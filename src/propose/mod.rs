@@ -692,6 +692,7 @@ pub fn file_form(measures: &[Measure], cell: &Cell) -> Vec<Measure> {
                 min_m: space(z.min_m),
                 max_m: space(z.max_m),
                 active_s: z.active_s.map(window),
+                speed_limit_mps: None,
             }),
         })
         .collect()
@@ -801,6 +802,16 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
         m
     });
     let (applied, mut report) = assessed.verify(&measures);
+    // The files say the limits they were judged with.
+    let measures = crate::measures::with_limits(&measures, &applied);
+    let mut results = results;
+    for (k, a) in results.iter_mut().enumerate() {
+        a.measures = if k == 0 {
+            measures.clone()
+        } else {
+            crate::measures::with_limits(&a.measures, &assessed.verify(&a.measures).0)
+        };
+    }
     let refined = results.first().map(|a| a.refined.clone());
     let reasons = reasons(&assessed.cell, &assessed.scene, &assessed.model, &assessed.before, &measures, &report);
     let mut baselines = vec![whole.baseline];
@@ -1000,6 +1011,7 @@ pub fn whole_grid_zone(cell: &Cell) -> Vec<Measure> {
             min_m: [r.min[0], r.min[1], 0.0],
             max_m: [r.max[0], r.max[1], ZONE_MAX_HEIGHT_M],
             active_s: None,
+            speed_limit_mps: None,
         })],
         cell,
     )
@@ -1306,10 +1318,11 @@ pub fn measure_line(m: &Measure) -> String {
             format!("detection_barrier: {{ points: {}, active: {} }}", pts(&b.points), pt(&b.active_s))
         }
         Measure::TcpZone(z) => format!(
-            "tcp_zone: {{ min: {}, max: {}{} }}",
+            "tcp_zone: {{ min: {}, max: {}{}{} }}",
             pt(&z.min_m),
             pt(&z.max_m),
-            z.active_s.map(|w| format!(", active: {}", pt(&w))).unwrap_or_default()
+            z.active_s.map(|w| format!(", active: {}", pt(&w))).unwrap_or_default(),
+            z.speed_limit_mps.map(|v| format!(", speed_limit: {v}")).unwrap_or_default()
         ),
     }
 }
@@ -1343,7 +1356,7 @@ mod tests {
     }
 
     fn alternative(favours: &'static str, ct: f64, floor: f64, measures: usize) -> Alternative {
-        let zone = TcpZone { min_m: [0.0, 0.0, ct], max_m: [1.0, 1.0, 2.0], active_s: None };
+        let zone = TcpZone { min_m: [0.0, 0.0, ct], max_m: [1.0, 1.0, 2.0], active_s: None, speed_limit_mps: None };
         Alternative {
             favours,
             measures: vec![Measure::TcpZone(zone)],

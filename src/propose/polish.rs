@@ -286,7 +286,7 @@ mod tests {
     }
 
     fn zone(min_m: [f64; 3], max_m: [f64; 3], active_s: Option<[f64; 2]>) -> Measure {
-        Measure::TcpZone(TcpZone { min_m, max_m, active_s })
+        Measure::TcpZone(TcpZone { min_m, max_m, active_s, speed_limit_mps: None })
     }
 
     /// A judge of a made-up cell: a zone is accepted while it covers the box

@@ -1,0 +1,126 @@
+//! The TCP's track: the programmed path cut into short stretches that never depend on
+//! the frames (the TCP and every monitored point move about [`TRACK_STEP_M`] in each),
+//! each with a ball that holds the TCP throughout it and the range of the monitored
+//! points' speeds (docs/risk-model.md §9.2, §10.4). Zones are judged on it — held where
+//! every stretch of a frame's interval lies inside, slowing the program where some
+//! stretch may be inside — and the slowed program is timed over its stretches, so the
+//! cycle time of a measures file is the same at every frame count.
+
+use nalgebra::{Isometry3, Point3};
+use rayon::prelude::*;
+
+use crate::motion_bounds::{AxisLevers, Chains, PathMotion, stretch_bound};
+use crate::trajectory::JointSpan;
+
+/// How far the TCP (or a monitored point) moves in one stretch of the track, about, m:
+/// the zone checks' resolution.
+pub const TRACK_STEP_M: f64 = 0.005;
+
+/// Longest stretch of the track, s: the monitored speeds' bounds, which the program's
+/// caps and the held frames' credit come from, are within α·h/2 of the true speeds.
+pub const TRACK_STEP_S: f64 = 0.005;
+
+/// Most stretches of a track: past this they get longer, not the work larger.
+pub const MAX_TRACK_STRETCHES: usize = 20_000;
+
+/// One stretch of the TCP's track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPiece {
+    /// Programmed time span, s.
+    pub from_s: f64,
+    pub to_s: f64,
+    /// The TCP stays within `tcp_radius_m` of `tcp_centre`.
+    pub tcp_centre: Point3<f64>,
+    pub tcp_radius_m: f64,
+    /// The fastest monitored point's speed stays within these at the programmed
+    /// speed, m/s.
+    pub monitored_max_mps: f64,
+    pub monitored_min_mps: f64,
+    /// The fastest joint's highest |q̇| here, rad/s: how fast the program can change
+    /// its speed here (`crate::slowed_program`).
+    pub fastest_joint_rad_s: f64,
+}
+
+impl TrackPiece {
+    pub fn duration_s(&self) -> f64 {
+        self.to_s - self.from_s
+    }
+}
+
+/// The whole track, in time order, covering the path.
+#[derive(Debug, Clone, Default)]
+pub struct TcpTrack {
+    pub pieces: Vec<TrackPiece>,
+}
+
+impl TcpTrack {
+    /// The track of the path's stretches between `cuts`; `tcp` and `monitored` are (link,
+    /// point in the link's frame) of the TCP and of every point whose speed the safety
+    /// controller limits.
+    pub fn build<'a>(
+        chains: &Chains,
+        motion: &(dyn Fn() -> PathMotion<'a> + Sync),
+        cuts: &[f64],
+        tcp: (usize, Point3<f64>),
+        monitored: &[(usize, Point3<f64>)],
+    ) -> TcpTrack {
+        let pieces = cuts
+            .par_windows(2)
+            .map(|w| {
+                let (from_s, to_s) = (w[0], w[1]);
+                let mut motion = motion();
+                let robot = motion.robot();
+                let nl = robot.links.len();
+                let (mut at_from, mut at_to) = (vec![Isometry3::identity(); nl], vec![Isometry3::identity(); nl]);
+                motion.poses_at(from_s, &mut at_from);
+                motion.poses_at(to_s, &mut at_to);
+                let mut spans = vec![JointSpan::default(); robot.joints.len()];
+                let segment = motion.segment_of(from_s, to_s);
+                motion.spans(segment, from_s, to_s, &mut spans);
+                let (mut a, mut b) = (AxisLevers::new(chains.longest()), AxisLevers::new(chains.longest()));
+                let mut bound = |(link, local): (usize, Point3<f64>)| {
+                    let chain = chains.of_link(link);
+                    a.fill(robot, chain, &at_from, link, &local);
+                    b.fill(robot, chain, &at_to, link, &local);
+                    stretch_bound(robot, chain, &a, &b, &spans, to_s - from_s)
+                };
+                let t = bound(tcp);
+                let (mut fastest, mut slowest_bound) = (t.speed_max_mps, t.speed_min_mps);
+                for &m in monitored {
+                    let m = bound(m);
+                    fastest = fastest.max(m.speed_max_mps);
+                    slowest_bound = slowest_bound.max(m.speed_min_mps);
+                }
+                TrackPiece {
+                    from_s,
+                    to_s,
+                    tcp_centre: t.centre,
+                    tcp_radius_m: t.radius_m,
+                    monitored_max_mps: fastest,
+                    monitored_min_mps: slowest_bound,
+                    fastest_joint_rad_s: spans.iter().map(|s| s.peak_speed).fold(0.0, f64::max),
+                }
+            })
+            .collect();
+        TcpTrack { pieces }
+    }
+
+    /// The pieces that share time with `[from_s, to_s]`: those overlapping it, or, for
+    /// an instant, those it lies in.
+    pub fn overlapping(&self, from_s: f64, to_s: f64) -> std::ops::Range<usize> {
+        let p = &self.pieces;
+        if from_s < to_s {
+            let first = p.partition_point(|x| x.to_s <= from_s);
+            let end = p.partition_point(|x| x.from_s < to_s);
+            first..end.max(first)
+        } else {
+            let first = p.partition_point(|x| x.to_s < from_s);
+            let end = p.partition_point(|x| x.from_s <= from_s);
+            first..end.max(first)
+        }
+    }
+
+    pub fn lengths_s(&self) -> Vec<f64> {
+        self.pieces.iter().map(TrackPiece::duration_s).collect()
+    }
+}
