@@ -35,6 +35,40 @@ pub struct FrameBounds {
     /// [`FrameBounds::per_monitored`] is for points: a held frame's stop time comes from
     /// the joint speeds the zone's limit allows.
     pub peak_qdot_per_monitored: Vec<f64>,
+    /// How much the bounds add to what the frame instants show.
+    pub added: BoundsAdded,
+}
+
+/// How much bounding each interval adds to a sampled view of the frames: over every
+/// (frame, surface point), the highest speed over the interval less the speed at the
+/// frame's instant, and the box's half-width (its largest half-extent).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct BoundsAdded {
+    /// Highest speed over the interval less the speed at the instant, m/s: median,
+    /// largest.
+    pub speed_median_mps: f64,
+    pub speed_max_mps: f64,
+    /// The box's half-width, m: median, largest.
+    pub box_median_m: f64,
+    pub box_max_m: f64,
+}
+
+impl BoundsAdded {
+    fn of(mut speed: Vec<f64>, mut half: Vec<f64>) -> BoundsAdded {
+        let median = |v: &mut Vec<f64>| {
+            if v.is_empty() {
+                return 0.0;
+            }
+            let k = v.len() / 2;
+            *v.select_nth_unstable_by(k, f64::total_cmp).1
+        };
+        BoundsAdded {
+            speed_median_mps: median(&mut speed),
+            speed_max_mps: speed.iter().copied().fold(0.0, f64::max),
+            box_median_m: median(&mut half),
+            box_max_m: half.iter().copied().fold(0.0, f64::max),
+        }
+    }
 }
 
 /// The times that cut `[from_s, to_s]` into stretches: its ends and the `cuts` strictly
@@ -62,7 +96,7 @@ pub fn frame_bounds<'a>(
     monitored: &[(usize, Point3<f64>)],
 ) -> FrameBounds {
     let np = point_local.len();
-    type PerFrame = (Vec<Point3<f64>>, Vec<Point3<f64>>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+    type PerFrame = (Vec<Point3<f64>>, Vec<Point3<f64>>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
     let per_frame: Vec<PerFrame> = intervals
         .par_iter()
         .map(|&[from, to]| {
@@ -123,6 +157,7 @@ pub fn frame_bounds<'a>(
             let mut hi = vec![Point3::origin(); np];
             let mut speed = vec![0.0; np];
             let mut per_monitored = vec![0.0; np];
+            let mut at_instant = vec![0.0; np];
             for n in 0..np {
                 let (link, local) = (point_links[n] as usize, &point_local[n]);
                 let chain = chains.of_link(link);
@@ -144,6 +179,9 @@ pub fn frame_bounds<'a>(
                         h[k] = h[k].max(b.centre[k] + b.radius_m);
                     }
                     v = v.max(b.speed_max_mps);
+                    if s == 0 {
+                        at_instant[n] = b.speed_start_mps;
+                    }
                     if b.speed_max_mps > 0.0 {
                         let low = monitored_low[s];
                         ratio = ratio.max(if low > 0.0 { b.speed_max_mps / low } else { f64::INFINITY });
@@ -155,11 +193,16 @@ pub fn frame_bounds<'a>(
                 speed[n] = v;
                 per_monitored[n] = ratio;
             }
-            (lo, hi, speed, per_monitored, peak, peak_per_monitored)
+            (lo, hi, speed, per_monitored, peak, peak_per_monitored, at_instant)
         })
         .collect();
     let mut out = FrameBounds::default();
-    for (lo, hi, speed, per_monitored, peak, peak_per_monitored) in per_frame {
+    let (mut speed_added, mut half) = (Vec::new(), Vec::new());
+    for (lo, hi, speed, per_monitored, peak, peak_per_monitored, at_instant) in per_frame {
+        for n in 0..np {
+            speed_added.push((speed[n] - at_instant[n]).max(0.0));
+            half.push((0..3).map(|k| (hi[n][k] - lo[n][k]) / 2.0).fold(0.0, f64::max));
+        }
         out.peak_qdot_per_monitored.extend(peak_per_monitored);
         out.lo.extend(lo);
         out.hi.extend(hi);
@@ -167,5 +210,6 @@ pub fn frame_bounds<'a>(
         out.per_monitored.extend(per_monitored);
         out.peak_qdot.extend(peak);
     }
+    out.added = BoundsAdded::of(speed_added, half);
     out
 }

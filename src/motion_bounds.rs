@@ -73,6 +73,8 @@ pub struct StretchBound {
     /// Its speed stays within [`speed_min_mps`, `speed_max_mps`] (full programmed speed).
     pub speed_max_mps: f64,
     pub speed_min_mps: f64,
+    /// Its exact speed at the stretch's start, m/s: what a sampled model would read.
+    pub speed_start_mps: f64,
 }
 
 /// The joint-axis vectors wᵢ of a point at one end of a stretch, and the point itself.
@@ -157,6 +159,7 @@ pub fn stretch_bound(
         radius_m: path_length / 2.0,
         speed_max_mps: lever_speed.min(mean_end_speed + spread),
         speed_min_mps: (mean_end_speed - spread).max(0.0),
+        speed_start_mps: v_start.norm(),
     }
 }
 

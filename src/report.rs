@@ -91,6 +91,9 @@ pub struct Report {
     /// fixed count (the policy resolution).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frames: Option<crate::convergence::FrameCount>,
+    /// How much bounding each frame interval adds to what the frame instants show
+    /// (docs/risk-model.md §9.1).
+    pub bounds: crate::frame_bounds::BoundsAdded,
     /// What the reader must know to read the figures: the rule for biomechanical
     /// limits, the timeline of hazard times, assumptions behind measures, warnings
     /// about the cell.
@@ -212,6 +215,7 @@ impl Report {
             },
             before: None,
             cost: None,
+            bounds: scene.bounds.added,
             notes: assessment_notes(scene, model, a, &hazards, cell.controller.joint_acceleration_rad_s2),
             hazards,
             measures: Vec::new(),
@@ -248,6 +252,15 @@ fn assessment_notes(
             count(over, "hazard is", "hazards are")
         ),
     }];
+    let added = &scene.bounds.added;
+    notes.push(format!(
+        "Every frame stands for the motion to the next one and is bounded over it (docs/risk-model.md §9.1): at {} frames the bounds put a robot point's speed up to {} m/s over its speed at the frame's instant (median {} m/s) and hold it within a box of half-width up to {} mm (median {} mm); finer frames tighten them and can only lower a risk.",
+        scene.frames(),
+        crate::text::fixed(added.speed_max_mps, 3),
+        crate::text::fixed(added.speed_median_mps, 3),
+        crate::text::fixed(1000.0 * added.box_max_m, 0),
+        crate::text::fixed(1000.0 * added.box_median_m, 0)
+    ));
     if a.program.slowest() < 1.0 {
         notes.push(format!(
             "Hazard times are on the programmed timeline (the unslowed program's frame times); the slowed cycle, with its slowing down before each zone and speeding up after it at {} rad/s², takes {:.3} s instead of {:.3} s ({:.3} s were the speed changed in no time).",

@@ -68,8 +68,9 @@ fn risks(report: &riskrl::report::Report) -> std::collections::BTreeMap<String, 
 }
 
 /// Accepted at N ⇒ accepted at 2N and 4N, and no hazard's risk rises from N to 2N to
-/// 4N: on the shipped examples with their engineers' files (a curtain and zones), and
-/// on the generated cell above with its policy-proposed zone.
+/// 4N: on the shipped examples with their engineers' files (a curtain and zones) and
+/// with proposals of the search and polish, and on the generated cell above with its
+/// policy-proposed zone. A file that sets its zones' limits keeps its cycle time.
 #[test]
 fn refining_the_frames_never_raises_a_risk() {
     let examples = common::examples();
@@ -78,6 +79,10 @@ fn refining_the_frames_never_raises_a_risk() {
         (examples.join("direct-collaboration/cell.yaml"), examples.join("direct-collaboration/measures.yaml"), 40),
         (examples.join("direct-collaboration/cell.yaml"), examples.join("direct-collaboration/measures.yaml"), 80),
         (fixture("cell.yaml"), fixture("sampled.measures.yaml"), 40),
+        // Proposals of `propose --search cem --budget 30 --seed 3` (CEM, then polish),
+        // with the speed limits they were judged with.
+        (examples.join("workspace-sharing/cell.yaml"), fixture("workspace-sharing.cem.measures.yaml"), 40),
+        (examples.join("direct-collaboration/cell.yaml"), fixture("direct-collaboration.cem.measures.yaml"), 160),
     ];
     for (cell, file, n) in cases {
         let loaded = riskrl::cell::Cell::load(&cell).unwrap();
@@ -87,6 +92,10 @@ fn refining_the_frames_never_raises_a_risk() {
             let (coarse, fine) = (&reports[k], &reports[k + 1]);
             let what = format!("{} with {} at {} → {} frames", cell.display(), file.display(), n << k, n << (k + 1));
             assert!(!coarse.summary.accepted || fine.summary.accepted, "{what}: accepted, then not");
+            if file.to_string_lossy().contains(".cem.") {
+                let (a, b) = (coarse.summary.cycle_time, fine.summary.cycle_time);
+                assert!((a - b).abs() <= 0.005 * a, "{what}: cycle time {a} → {b}");
+            }
             let (rc, rf) = (risks(coarse), risks(fine));
             for (id, level) in &rf {
                 let before = rc.get(id).copied().unwrap_or(0);
