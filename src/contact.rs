@@ -40,6 +40,24 @@ pub struct FixedSurface {
     pub name: String,
     section: Section,
     z_m: [f64; 2],
+    /// The section's bounding rectangle: a box farther from it is farther still.
+    bounds: [FloorPoint; 2],
+}
+
+impl FixedSurface {
+    fn new(name: String, section: Section, z_m: [f64; 2]) -> FixedSurface {
+        let bounds = match &section {
+            Section::Rect { min, max } => [*min, *max],
+            Section::Disc { centre, radius_m } => {
+                [[centre[0] - radius_m, centre[1] - radius_m], [centre[0] + radius_m, centre[1] + radius_m]]
+            }
+            Section::Polygon(poly) => {
+                let r = crate::geometry::bounding_rect(poly);
+                [r.min, r.max]
+            }
+        };
+        FixedSurface { name, section, z_m, bounds }
+    }
 }
 
 /// The fixed surfaces of a cell.
@@ -84,7 +102,7 @@ impl FixedSurfaces {
             }
             ComponentShape::Prism { polygon, height_m } => (Section::Polygon(polygon.clone()), [0.0, *height_m]),
         };
-        self.surfaces.push(FixedSurface { name: c.name.clone(), section, z_m });
+        self.surfaces.push(FixedSurface::new(c.name.clone(), section, z_m));
     }
 
     /// A wall of `height_m` and `thickness_m` along a floor polyline (a fence): one
@@ -105,11 +123,7 @@ impl FixedSurfaces {
                 [b[0] - normal[0], b[1] - normal[1]],
                 [a[0] - normal[0], a[1] - normal[1]],
             ];
-            self.surfaces.push(FixedSurface {
-                name: name.to_string(),
-                section: Section::Polygon(corners),
-                z_m: [0.0, height_m],
-            });
+            self.surfaces.push(FixedSurface::new(name.to_string(), Section::Polygon(corners), [0.0, height_m]));
         }
     }
 
@@ -122,7 +136,10 @@ impl FixedSurfaces {
         let mut best: Option<SurfaceHit> = None;
         for (i, s) in self.surfaces.iter().enumerate().skip(first) {
             let dz = (s.z_m[0] - hi.z).max(lo.z - s.z_m[1]).max(0.0);
-            if dz > max_m {
+            let [bmin, bmax] = s.bounds;
+            let bx = (bmin[0] - hi.x).max(lo.x - bmax[0]).max(0.0);
+            let by = (bmin[1] - hi.y).max(lo.y - bmax[1]).max(0.0);
+            if bx * bx + by * by + dz * dz > max_m * max_m {
                 continue;
             }
             let dxy = section_distance(&s.section, [lo.x, lo.y], [hi.x, hi.y]);

@@ -9,10 +9,10 @@
 //!
 //! [`stretch_cuts`]: crate::motion_bounds::stretch_cuts
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::Point3;
 use rayon::prelude::*;
 
-use crate::motion_bounds::{AxisLevers, Chains, PathMotion, stretch_bound};
+use crate::motion_bounds::{AxisLevers, Chains, JointAxes, PathMotion, stretch_bound};
 use crate::trajectory::JointSpan;
 
 /// The bounds of every surface point over every frame's interval, `[t * points + n]`.
@@ -105,9 +105,9 @@ pub fn frame_bounds<'a>(
             let nj = robot.joints.len();
             let times = stretch_times(from, to, cuts);
             let stretches = times.len() - 1;
-            let mut poses = vec![vec![Isometry3::identity(); robot.links.len()]; times.len()];
-            for (t, p) in times.iter().zip(poses.iter_mut()) {
-                motion.poses_at(*t, p);
+            let mut axes = vec![JointAxes::new(robot); times.len()];
+            for (t, a) in times.iter().zip(axes.iter_mut()) {
+                a.at(&mut motion, *t);
             }
             let mut spans = vec![JointSpan::default(); stretches * nj];
             let mut peak = vec![0.0f64; nj];
@@ -119,7 +119,7 @@ pub fn frame_bounds<'a>(
                     peak[j] = peak[j].max(spans[s * nj + j].peak_speed);
                 }
             }
-            let (mut start, mut end) = (AxisLevers::new(chains.longest()), AxisLevers::new(chains.longest()));
+            let (mut start, mut end) = (AxisLevers::new(), AxisLevers::new());
             // The monitored points' lowest speed on each stretch (the fastest of them).
             let monitored_low: Vec<f64> = (0..stretches)
                 .map(|s| {
@@ -127,8 +127,8 @@ pub fn frame_bounds<'a>(
                         .iter()
                         .map(|&(link, local)| {
                             let chain = chains.of_link(link);
-                            start.fill(robot, chain, &poses[s], link, &local);
-                            end.fill(robot, chain, &poses[s + 1], link, &local);
+                            start.fill(chain, &axes[s], link, &local);
+                            end.fill(chain, &axes[s + 1], link, &local);
                             let b = stretch_bound(
                                 robot,
                                 chain,
@@ -161,19 +161,18 @@ pub fn frame_bounds<'a>(
             for n in 0..np {
                 let (link, local) = (point_links[n] as usize, &point_local[n]);
                 let chain = chains.of_link(link);
-                start.fill(robot, chain, &poses[0], link, local);
+                // The levers at the stretches' ends, alternately in one buffer and the
+                // other: the end of one stretch is the start of the next.
+                let mut ends = [start.clone(), end.clone()];
+                ends[0].fill(chain, &axes[0], link, local);
                 let (mut l, mut h) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
                 let (mut v, mut ratio): (f64, f64) = (0.0, 0.0);
                 for s in 0..stretches {
-                    end.fill(robot, chain, &poses[s + 1], link, local);
-                    let b = stretch_bound(
-                        robot,
-                        chain,
-                        &start,
-                        &end,
-                        &spans[s * nj..(s + 1) * nj],
-                        times[s + 1] - times[s],
-                    );
+                    let [a, e] = &mut ends;
+                    let (from, to) = if s % 2 == 0 { (&*a, e) } else { (&*e, a) };
+                    to.fill(chain, &axes[s + 1], link, local);
+                    let b =
+                        stretch_bound(robot, chain, from, to, &spans[s * nj..(s + 1) * nj], times[s + 1] - times[s]);
                     for k in 0..3 {
                         l[k] = l[k].min(b.centre[k] - b.radius_m);
                         h[k] = h[k].max(b.centre[k] + b.radius_m);
@@ -186,7 +185,6 @@ pub fn frame_bounds<'a>(
                         let low = monitored_low[s];
                         ratio = ratio.max(if low > 0.0 { b.speed_max_mps / low } else { f64::INFINITY });
                     }
-                    std::mem::swap(&mut start, &mut end);
                 }
                 lo[n] = Point3::from(l);
                 hi[n] = Point3::from(h);

@@ -439,13 +439,9 @@ pub fn apply_measures_cached(
         .collect();
     let profile = &cell.controller;
     let bounds = cell.zone_bounds();
-    let holds: Vec<Vec<usize>> =
-        zones.iter().map(|(_, z)| (0..n).filter(|&t| zone_holds(scene, profile, &bounds, z, t)).collect()).collect();
+    let holds: Vec<Vec<usize>> = zones.iter().map(|(_, z)| held_frames(scene, profile, &bounds, z)).collect();
     let track = &scene.track.pieces;
-    let slowed: Vec<Vec<usize>> = zones
-        .iter()
-        .map(|(_, z)| (0..track.len()).filter(|&p| zone_slows(scene, profile, &bounds, z, &track[p])).collect())
-        .collect();
+    let slowed: Vec<Vec<usize>> = zones.iter().map(|(_, z)| slowed_pieces(scene, profile, &bounds, z)).collect();
     // Each zone's limit is a share of the fastest monitored point where it slows the
     // program; the search runs over that share.
     let peaks: Vec<f64> =
@@ -598,9 +594,27 @@ pub fn with_limits(measures: &[Measure], applied: &Applied) -> Vec<Measure> {
 /// of the interval; one the TCP is only just inside may be outside as the controller
 /// measures it.
 pub fn zone_holds(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone, t: usize) -> bool {
+    holds_with(scene, profile, zone, &monitored_box(zone, profile, bounds, -profile.position_tolerance_m), t)
+}
+
+/// [`zone_holds`] with the zone's box as the controller monitors it, shrunk by the
+/// tolerance, worked out once for all frames.
+fn holds_with(scene: &Scene, profile: &ControllerProfile, zone: &TcpZone, inside: &TcpZone, t: usize) -> bool {
     let active = zone.active_s.is_none_or(|[a, b]| interval_within(scene, t, a + profile.switch_transition_s, b));
+    active && scene.track_over(t).iter().all(|p| ball_inside(inside, p))
+}
+
+/// The frames `zone` holds, in order.
+fn held_frames(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone) -> Vec<usize> {
     let inside = monitored_box(zone, profile, bounds, -profile.position_tolerance_m);
-    active && scene.track_over(t).iter().all(|p| ball_inside(&inside, p))
+    (0..scene.frames()).filter(|&t| holds_with(scene, profile, zone, &inside, t)).collect()
+}
+
+/// The track pieces where the program must keep within `zone`'s limit, in order.
+fn slowed_pieces(scene: &Scene, profile: &ControllerProfile, bounds: &ZoneBounds, zone: &TcpZone) -> Vec<usize> {
+    let near = monitored_box(zone, profile, bounds, profile.position_tolerance_m);
+    let pieces = &scene.track.pieces;
+    (0..pieces.len()).filter(|&p| slows_with(scene, profile, zone, &near, &pieces[p])).collect()
 }
 
 /// Would `zone` hold frame `t` with no tolerance: its window over the frame's interval
@@ -643,6 +657,12 @@ pub fn zone_slows(
     zone: &TcpZone,
     piece: &TrackPiece,
 ) -> bool {
+    slows_with(scene, profile, zone, &monitored_box(zone, profile, bounds, profile.position_tolerance_m), piece)
+}
+
+/// [`zone_slows`] with the zone's box as the controller monitors it, grown by the
+/// tolerance, worked out once for all pieces.
+fn slows_with(scene: &Scene, profile: &ControllerProfile, zone: &TcpZone, near: &TcpZone, piece: &TrackPiece) -> bool {
     let active = match zone.active_s {
         None => true,
         Some([a, b]) => {
@@ -653,7 +673,7 @@ pub fn zone_slows(
             overlaps(a, until) || (scene.cycle && overlaps(a - span, until - span))
         }
     };
-    active && ball_meets(&monitored_box(zone, profile, bounds, profile.position_tolerance_m), piece)
+    active && ball_meets(near, piece)
 }
 
 /// The zone grown by `margin` (shrunk for a negative one) on every face the controller

@@ -58,7 +58,7 @@ impl Chains {
         &self.per_link[link]
     }
 
-    /// The longest chain: the size of the buffers [`PointStretch`] needs.
+    /// The longest chain (at most [`MAX_CHAIN`] is taken).
     pub fn longest(&self) -> usize {
         self.per_link.iter().map(Vec::len).max().unwrap_or(0)
     }
@@ -77,32 +77,69 @@ pub struct StretchBound {
     pub speed_start_mps: f64,
 }
 
+/// Every joint's axis in the world at one instant: its direction and a point on it, and
+/// whether it slides. Worked out once per instant, not once per point.
+#[derive(Debug, Clone)]
+pub struct JointAxes {
+    poses: Vec<Isometry3<f64>>,
+    direction: Vec<Vector3<f64>>,
+    origin: Vec<Point3<f64>>,
+    prismatic: Vec<bool>,
+}
+
+impl JointAxes {
+    pub fn new(robot: &Robot) -> JointAxes {
+        let n = robot.joints.len();
+        JointAxes {
+            poses: vec![Isometry3::identity(); robot.links.len()],
+            direction: vec![Vector3::zeros(); n],
+            origin: vec![Point3::origin(); n],
+            prismatic: robot.joints.iter().map(|j| j.kind == JointKind::Prismatic).collect(),
+        }
+    }
+
+    /// The axes at programmed time `t_s`.
+    pub fn at(&mut self, motion: &mut PathMotion, t_s: f64) {
+        motion.poses_at(t_s, &mut self.poses);
+        for (j, joint) in motion.robot.joints.iter().enumerate() {
+            let frame = &self.poses[joint.child];
+            self.direction[j] = frame.rotation * joint.axis.into_inner();
+            self.origin[j] = Point3::from(frame.translation.vector);
+        }
+    }
+
+    pub fn poses(&self) -> &[Isometry3<f64>] {
+        &self.poses
+    }
+}
+
 /// The joint-axis vectors wᵢ of a point at one end of a stretch, and the point itself.
 #[derive(Debug, Clone)]
 pub struct AxisLevers {
     pub point: Point3<f64>,
     /// wᵢ per chain joint, root first.
-    w: Vec<Vector3<f64>>,
+    w: [Vector3<f64>; MAX_CHAIN],
 }
 
 impl AxisLevers {
-    pub fn new(longest_chain: usize) -> AxisLevers {
-        AxisLevers { point: Point3::origin(), w: vec![Vector3::zeros(); longest_chain] }
+    pub fn new() -> AxisLevers {
+        AxisLevers { point: Point3::origin(), w: [Vector3::zeros(); MAX_CHAIN] }
     }
 
-    /// Fills the levers of the point `local` on `link` at the link poses `poses`.
-    pub fn fill(&mut self, robot: &Robot, chain: &[usize], poses: &[Isometry3<f64>], link: usize, local: &Point3<f64>) {
-        let p = poses[link] * local;
+    /// Fills the levers of the point `local` on `link` with the joints' axes `axes`.
+    pub fn fill(&mut self, chain: &[usize], axes: &JointAxes, link: usize, local: &Point3<f64>) {
+        let p = axes.poses[link] * local;
         self.point = p;
         for (k, &j) in chain.iter().enumerate() {
-            let joint = &robot.joints[j];
-            let frame = &poses[joint.child];
-            let axis = frame.rotation * joint.axis.into_inner();
-            self.w[k] = match joint.kind {
-                JointKind::Prismatic => axis,
-                _ => axis.cross(&(p - Point3::from(frame.translation.vector))),
-            };
+            let z = axes.direction[j];
+            self.w[k] = if axes.prismatic[j] { z } else { z.cross(&(p - axes.origin[j])) };
         }
+    }
+}
+
+impl Default for AxisLevers {
+    fn default() -> Self {
+        AxisLevers::new()
     }
 }
 
@@ -118,39 +155,35 @@ pub fn stretch_bound(
 ) -> StretchBound {
     let n = chain.len();
     // Lever arms, from the last joint back to the first: rᵢ needs the motion of the
-    // joints after i (`after`, the Dᵢ of the module's text).
+    // joints after i (`after`, the Dᵢ of the module's text); `later[k]` is
+    // Σ_{m ≥ k} r_m·Q̇_m for the acceleration bound.
     let mut lever = [0.0f64; MAX_CHAIN];
-    let mut after = 0.0;
+    let mut later = [0.0f64; MAX_CHAIN];
+    let (mut after, mut later_sum) = (0.0, 0.0);
     for k in (0..n).rev() {
-        let j = chain[k];
-        lever[k] = match robot.joints[j].kind {
-            JointKind::Prismatic => 1.0,
-            _ => (start.w[k].norm() + end.w[k].norm() + after) / 2.0,
+        let s = &spans[chain[k]];
+        lever[k] = if robot.joints[chain[k]].kind == JointKind::Prismatic {
+            1.0
+        } else {
+            (start.w[k].norm() + end.w[k].norm() + after) / 2.0
         };
-        after += lever[k] * spans[j].travel;
+        after += lever[k] * s.travel;
+        later_sum += lever[k] * s.peak_speed;
+        later[k] = later_sum;
     }
     let path_length = after;
     let (mut v_start, mut v_end) = (Vector3::zeros(), Vector3::zeros());
-    let (mut lever_speed, mut lever_accel) = (0.0, 0.0);
+    let (mut lever_accel, mut earlier, mut centripetal) = (0.0, 0.0, 0.0);
+    // Σᵢ Q̇ᵢ·(rᵢ·Σ_{m<i} Q̇_m + Σ_{m≥i} r_m·Q̇_m).
     for k in 0..n {
         let s = &spans[chain[k]];
         v_start += start.w[k] * s.speed_from;
         v_end += end.w[k] * s.speed_to;
-        lever_speed += lever[k] * s.peak_speed;
         lever_accel += lever[k] * s.peak_acceleration;
+        centripetal += s.peak_speed * (lever[k] * earlier + later[k]);
+        earlier += s.peak_speed;
     }
-    // Σᵢ Q̇ᵢ·(rᵢ·Σ_{m<i} Q̇_m + Σ_{m≥i} r_m·Q̇_m), with running sums either way.
-    let mut later = [0.0f64; MAX_CHAIN + 1];
-    for k in (0..n).rev() {
-        later[k] = later[k + 1] + lever[k] * spans[chain[k]].peak_speed;
-    }
-    let mut earlier = 0.0;
-    let mut centripetal = 0.0;
-    for k in 0..n {
-        let q = spans[chain[k]].peak_speed;
-        centripetal += q * (lever[k] * earlier + later[k]);
-        earlier += q;
-    }
+    let lever_speed = later_sum;
     let alpha = lever_accel + centripetal;
     let mean_end_speed = (v_start.norm() + v_end.norm()) / 2.0;
     let spread = alpha * duration_s / 2.0;
@@ -299,7 +332,7 @@ pub fn stretch_cuts(
 
 /// Longest chain of moving joints the bounds take (a URDF with more is refused when
 /// the scene is built).
-pub const MAX_CHAIN: usize = 32;
+pub const MAX_CHAIN: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -347,12 +380,22 @@ mod tests {
         let chain = chains.of_link(link);
         let local = Point3::new(0.5, 0.0, 0.0);
         let base = Isometry3::identity();
-        let mut poses = vec![Isometry3::identity(); robot.links.len()];
-        let (mut a, mut b) = (AxisLevers::new(chains.longest()), AxisLevers::new(chains.longest()));
-        crate::kinematics::link_poses(&robot, &base, &[0.0], &mut poses);
-        a.fill(&robot, chain, &poses, link, &local);
-        crate::kinematics::link_poses(&robot, &base, &[0.2], &mut poses);
-        b.fill(&robot, chain, &poses, link, &local);
+        let map = JointMap { columns: vec![0], held: vec![0.0] };
+        let wp = crate::cell::Waypoints {
+            joints: vec!["j".into()],
+            times_s: vec![0.0, 0.1],
+            q: vec![vec![0.0], vec![0.2]],
+            source: std::path::PathBuf::new(),
+            key: String::new(),
+        };
+        let path = JointPath::new(&wp, crate::cell::Interpolation::Linear);
+        let mut motion = PathMotion::new(&robot, &base, &map, &path);
+        let mut axes = JointAxes::new(&robot);
+        let (mut a, mut b) = (AxisLevers::new(), AxisLevers::new());
+        axes.at(&mut motion, 0.0);
+        a.fill(chain, &axes, link, &local);
+        axes.at(&mut motion, 0.1);
+        b.fill(chain, &axes, link, &local);
         let span = JointSpan { travel: 0.2, peak_speed: 2.0, peak_acceleration: 0.0, speed_from: 2.0, speed_to: 2.0 };
         let bound = stretch_bound(&robot, chain, &a, &b, &[span], 0.1);
         // L = r·TV = 0.5 · 0.2 = 0.1 m: the ball of radius 0.05 m round the chord's

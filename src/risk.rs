@@ -1300,30 +1300,34 @@ fn assess_frame(
         // accessible cell lies within the widest disc (every other disc lies inside
         // it), is passed over whole.
         let (mut area_seen, mut area_open) = (usize::MAX, false);
+        // PO over the interval: the most of each disc that any cell under the box sees,
+        // for the area at hand, in one pass over the cells.
+        let mut most = [0u32; MAX_DISCS];
         for &code in pairs {
             let pair = &model.pairs[code as usize];
             let (f, region) = (pair.area, pair.region);
-            let counts = &floor_state.counts[f];
-            // PO over the interval: the most of the disc any cell under the box sees.
-            let most = |disc: usize| {
-                let mut m = 0;
-                for y in y0..=y1 {
-                    for x in x0..=x1 {
-                        let cell = grid_cell_of(grid, model.pad, x, y);
-                        m = m.max(counts.count(disc, y * padded_nx + x, cell));
-                    }
-                }
-                m
-            };
             if f != area_seen {
                 area_seen = f;
-                area_open = model.areas[f].active[t] && most(model.widest_disc) > 0;
+                area_open = model.areas[f].active[t];
+                if area_open {
+                    let counts = &floor_state.counts[f];
+                    most[..model.discs.len()].fill(0);
+                    for y in y0..=y1 {
+                        for x in x0..=x1 {
+                            let cell = grid_cell_of(grid, model.pad, x, y);
+                            for (d, m) in most[..model.discs.len()].iter_mut().enumerate() {
+                                *m = (*m).max(counts.count(d, y * padded_nx + x, cell));
+                            }
+                        }
+                    }
+                    area_open = most[model.widest_disc] > 0;
+                }
             }
             if !area_open {
                 continue;
             }
             {
-                let count = most(pair.disc);
+                let count = most[pair.disc];
                 if count == 0 {
                     continue;
                 }
@@ -1429,6 +1433,9 @@ fn nearer(a: Option<SurfaceHit>, b: Option<SurfaceHit>) -> Option<SurfaceHit> {
         (x, y) => x.or(y),
     }
 }
+
+/// Most distinct reaches of a body model: one per body region.
+const MAX_DISCS: usize = 12;
 
 /// The grid cell of padded cell (x, y), `None` in the padding.
 fn grid_cell_of(grid: &crate::cell::Grid, pad: usize, x: usize, y: usize) -> Option<usize> {

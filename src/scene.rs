@@ -535,13 +535,13 @@ impl Scene {
     /// TCP's track, changing speed at `joint_acceleration_rad_s2` at most
     /// ([`SlowedProgram`]).
     pub fn slowed_program(&self, caps: &[f64], joint_acceleration_rad_s2: f64) -> SlowedProgram {
-        let fastest: Vec<f64> = self.track.pieces.iter().map(|p| p.fastest_joint_rad_s).collect();
-        SlowedProgram::new(caps, &fastest, &self.track.lengths_s(), self.cycle, joint_acceleration_rad_s2)
+        let t = &self.track;
+        SlowedProgram::new(caps, &t.fastest_joint_rad_s, &t.lengths_s, self.cycle, joint_acceleration_rad_s2)
     }
 
     /// The program as written.
     pub fn programmed(&self) -> SlowedProgram {
-        SlowedProgram::programmed(&self.track.lengths_s(), self.cycle)
+        SlowedProgram::programmed(&self.track.lengths_s, self.cycle)
     }
 
     /// The track pieces of frame `t`'s interval.

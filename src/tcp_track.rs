@@ -6,10 +6,10 @@
 //! stretch may be inside — and the slowed program is timed over its stretches, so the
 //! cycle time of a measures file is the same at every frame count.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::Point3;
 use rayon::prelude::*;
 
-use crate::motion_bounds::{AxisLevers, Chains, PathMotion, stretch_bound};
+use crate::motion_bounds::{AxisLevers, Chains, JointAxes, PathMotion, stretch_bound};
 use crate::trajectory::JointSpan;
 
 /// How far the TCP (or a monitored point) moves in one stretch of the track, about, m:
@@ -51,6 +51,9 @@ impl TrackPiece {
 #[derive(Debug, Clone, Default)]
 pub struct TcpTrack {
     pub pieces: Vec<TrackPiece>,
+    /// Each piece's duration and fastest joint, as the slowed program reads them.
+    pub lengths_s: Vec<f64>,
+    pub fastest_joint_rad_s: Vec<f64>,
 }
 
 impl TcpTrack {
@@ -64,24 +67,23 @@ impl TcpTrack {
         tcp: (usize, Point3<f64>),
         monitored: &[(usize, Point3<f64>)],
     ) -> TcpTrack {
-        let pieces = cuts
+        let pieces: Vec<TrackPiece> = cuts
             .par_windows(2)
             .map(|w| {
                 let (from_s, to_s) = (w[0], w[1]);
                 let mut motion = motion();
                 let robot = motion.robot();
-                let nl = robot.links.len();
-                let (mut at_from, mut at_to) = (vec![Isometry3::identity(); nl], vec![Isometry3::identity(); nl]);
-                motion.poses_at(from_s, &mut at_from);
-                motion.poses_at(to_s, &mut at_to);
+                let (mut at_from, mut at_to) = (JointAxes::new(robot), JointAxes::new(robot));
+                at_from.at(&mut motion, from_s);
+                at_to.at(&mut motion, to_s);
                 let mut spans = vec![JointSpan::default(); robot.joints.len()];
                 let segment = motion.segment_of(from_s, to_s);
                 motion.spans(segment, from_s, to_s, &mut spans);
-                let (mut a, mut b) = (AxisLevers::new(chains.longest()), AxisLevers::new(chains.longest()));
+                let (mut a, mut b) = (AxisLevers::new(), AxisLevers::new());
                 let mut bound = |(link, local): (usize, Point3<f64>)| {
                     let chain = chains.of_link(link);
-                    a.fill(robot, chain, &at_from, link, &local);
-                    b.fill(robot, chain, &at_to, link, &local);
+                    a.fill(chain, &at_from, link, &local);
+                    b.fill(chain, &at_to, link, &local);
                     stretch_bound(robot, chain, &a, &b, &spans, to_s - from_s)
                 };
                 let t = bound(tcp);
@@ -102,7 +104,9 @@ impl TcpTrack {
                 }
             })
             .collect();
-        TcpTrack { pieces }
+        let lengths_s = pieces.iter().map(TrackPiece::duration_s).collect();
+        let fastest_joint_rad_s = pieces.iter().map(|p: &TrackPiece| p.fastest_joint_rad_s).collect();
+        TcpTrack { pieces, lengths_s, fastest_joint_rad_s }
     }
 
     /// The pieces that share time with `[from_s, to_s]`: those overlapping it, or, for
@@ -118,9 +122,5 @@ impl TcpTrack {
             let end = p.partition_point(|x| x.from_s <= from_s);
             first..end.max(first)
         }
-    }
-
-    pub fn lengths_s(&self) -> Vec<f64> {
-        self.pieces.iter().map(TrackPiece::duration_s).collect()
     }
 }
