@@ -1,7 +1,7 @@
 //! Contact type (docs/risk-model.md §5): a moving robot point clamps a body region when a fixed
 //! surface lies within the ISO 13854 minimum gap of that region plus the point's travel
 //! until it stops, from anywhere the point is over the frame's interval (its box,
-//! `crate::frame_bounds`). Otherwise the contact is transient (the person can recoil).
+//! docs/risk-model.md §9.1). Otherwise the contact is transient (the person can recoil).
 //! The direction of motion is not looked at: over an interval it is known only within a
 //! cone, and a test that takes no direction shrinks with the box, so that finer frames
 //! never find a clamp that coarser ones did not (the safe side: a point moving along

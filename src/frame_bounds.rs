@@ -119,7 +119,9 @@ pub fn frame_bounds<'a>(
                     peak[j] = peak[j].max(spans[s * nj + j].peak_speed);
                 }
             }
-            let (mut start, mut end) = (AxisLevers::new(), AxisLevers::new());
+            // The levers at the stretches' ends, alternately in one buffer and the other:
+            // the end of one stretch is the start of the next.
+            let mut ends = [AxisLevers::new(), AxisLevers::new()];
             // The monitored points' lowest speed on each stretch (the fastest of them).
             let monitored_low: Vec<f64> = (0..stretches)
                 .map(|s| {
@@ -127,6 +129,7 @@ pub fn frame_bounds<'a>(
                         .iter()
                         .map(|&(link, local)| {
                             let chain = chains.of_link(link);
+                            let [start, end] = &mut ends;
                             start.fill(chain, &axes[s], link, &local);
                             end.fill(chain, &axes[s + 1], link, &local);
                             let b = stretch_bound(
@@ -161,9 +164,6 @@ pub fn frame_bounds<'a>(
             for n in 0..np {
                 let (link, local) = (point_links[n] as usize, &point_local[n]);
                 let chain = chains.of_link(link);
-                // The levers at the stretches' ends, alternately in one buffer and the
-                // other: the end of one stretch is the start of the next.
-                let mut ends = [start.clone(), end.clone()];
                 ends[0].fill(chain, &axes[0], link, local);
                 let (mut l, mut h) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
                 let (mut v, mut ratio): (f64, f64) = (0.0, 0.0);
@@ -210,4 +210,20 @@ pub fn frame_bounds<'a>(
     }
     out.added = BoundsAdded::of(speed_added, half);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_interval_is_cut_at_the_cuts_strictly_inside_it_and_an_instant_is_itself() {
+        let cuts = [0.0, 0.1, 0.2, 0.3];
+        // A cut on an end is that end, not a second, empty stretch.
+        assert_eq!(stretch_times(0.1, 0.3, &cuts), vec![0.1, 0.2, 0.3]);
+        assert_eq!(stretch_times(0.05, 0.25, &cuts), vec![0.05, 0.1, 0.2, 0.25]);
+        assert_eq!(stretch_times(0.12, 0.18, &cuts), vec![0.12, 0.18]);
+        // An open path's last frame: the end instant alone.
+        assert_eq!(stretch_times(0.3, 0.3, &cuts), vec![0.3, 0.3]);
+    }
 }

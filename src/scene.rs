@@ -175,10 +175,9 @@ pub struct Scene {
     pub track: TcpTrack,
     /// The track pieces sharing time with each frame's interval.
     pub frame_track: Vec<std::ops::Range<usize>>,
-    /// The highest and the lowest speed of the fastest point whose speed the safety
-    /// controller limits (the TCP, and the flange and elbow where its profile says so)
-    /// over each frame's interval, m/s.
-    pub monitored_speed_mps: Vec<f64>,
+    /// The lowest speed of the fastest point whose speed the safety controller limits
+    /// (the TCP, and the flange and elbow where its profile says so) over each frame's
+    /// interval, m/s: what a held frame's speed ratio is worked out from.
     pub monitored_low_mps: Vec<f64>,
     /// Stop time T_s per frame at full speed (the joints' highest speeds over the
     /// interval), s.
@@ -317,11 +316,10 @@ impl Scene {
         let track = TcpTrack::build(&chains, &motion, &track_cuts, tcp_point, &monitored);
         let frame_track: Vec<std::ops::Range<usize>> =
             interval_s.iter().map(|&[from, to]| track.overlapping(from, to)).collect();
-        let over_track = |f: &dyn Fn(&TrackPiece) -> f64, fold: fn(f64, f64) -> f64, start: f64| -> Vec<f64> {
-            frame_track.iter().map(|r| track.pieces[r.clone()].iter().map(f).fold(start, fold)).collect()
-        };
-        let monitored_speed_mps = over_track(&|p| p.monitored_max_mps, f64::max, 0.0);
-        let monitored_low_mps = over_track(&|p| p.monitored_min_mps, f64::min, f64::INFINITY);
+        let monitored_low_mps: Vec<f64> = frame_track
+            .iter()
+            .map(|r| track.pieces[r.clone()].iter().map(|p| p.monitored_min_mps).fold(f64::INFINITY, f64::min))
+            .collect();
         let centres: Vec<Point3<f64>> =
             bounds.lo.iter().zip(&bounds.hi).map(|(a, b)| Point3::from((a.coords + b.coords) / 2.0)).collect();
         check_over_grid(cell, &grid, &centres, &mut warnings)?;
@@ -353,7 +351,6 @@ impl Scene {
             tcp_vel,
             track,
             frame_track,
-            monitored_speed_mps,
             monitored_low_mps,
             stop_time_s: vec![0.0; n_frames],
             footprint,

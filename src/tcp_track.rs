@@ -124,3 +124,39 @@ impl TcpTrack {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track(cuts: &[f64]) -> TcpTrack {
+        let piece = |w: &[f64]| TrackPiece {
+            from_s: w[0],
+            to_s: w[1],
+            tcp_centre: Point3::origin(),
+            tcp_radius_m: 0.0,
+            monitored_max_mps: 0.0,
+            monitored_min_mps: 0.0,
+            fastest_joint_rad_s: 0.0,
+        };
+        TcpTrack {
+            pieces: cuts.windows(2).map(piece).collect(),
+            lengths_s: Vec::new(),
+            fastest_joint_rad_s: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_frame_interval_shares_the_pieces_it_overlaps_and_an_instant_on_a_cut_both_beside_it() {
+        let t = track(&[0.0, 0.1, 0.2, 0.3]);
+        // Ending on a cut: the piece after it shares no time.
+        assert_eq!(t.overlapping(0.0, 0.2), 0..2);
+        assert_eq!(t.overlapping(0.05, 0.25), 0..3);
+        assert_eq!(t.overlapping(0.12, 0.18), 1..2);
+        // An instant on a cut is in both pieces beside it (the safe side); inside one,
+        // in that one.
+        assert_eq!(t.overlapping(0.2, 0.2), 1..3);
+        assert_eq!(t.overlapping(0.15, 0.15), 1..2);
+        assert_eq!(t.overlapping(0.3, 0.3), 2..3);
+    }
+}
