@@ -347,6 +347,83 @@ impl EnvSpec {
         [a.min(b), a.max(b)]
     }
 
+    /// The parameter in [-1, 1] that [`EnvSpec::floor_point`] maps onto `p`.
+    fn floor_params(&self, p: [f64; 2]) -> [f32; 2] {
+        let g = &self.cell.grid;
+        let v = |x: f64, o: f64, n: usize| ((2.0 * (x - o) / (n as f64 * g.cell_m) - 1.0).clamp(-1.0, 1.0)) as f32;
+        [v(p[0], g.origin_m[0], g.nx), v(p[1], g.origin_m[1], g.ny)]
+    }
+
+    /// The parameters in [-1, 1]³ that [`EnvSpec::space_point`] maps onto `p`.
+    fn space_params(&self, p: [f64; 3]) -> [f32; 3] {
+        let [x, y] = self.floor_params([p[0], p[1]]);
+        [x, y, ((2.0 * p[2] / ZONE_MAX_HEIGHT_M - 1.0).clamp(-1.0, 1.0)) as f32]
+    }
+
+    /// The parameters that [`EnvSpec::window`] maps onto `w` (the third unused).
+    fn window_params(&self, w: [f64; 2]) -> [f32; 3] {
+        let (t0, span) = (self.scene.path.start_s(), self.scene.path.duration_s());
+        let v = |t: f64| ((2.0 * (t - t0) / span - 1.0).clamp(-1.0, 1.0)) as f32;
+        [v(w[0]), v(w[1]), 0.0]
+    }
+
+    /// The actions that build `measures` one after another, then END: the inverse of
+    /// how [`Env::step`] maps parameters onto the floor, the zone height and the cycle,
+    /// so that a set found by search or polish becomes an episode a policy can learn
+    /// to repeat. Fences first, then light curtains, then zones by the start of their
+    /// window: one order for every set, so that the same set is always the same
+    /// sequence. A barrier's points beyond the cell's `max_points`, zones beyond its
+    /// `max_zones`, and measures whose actions would not fit in `max_actions` with END
+    /// are left out: the environment would not take them.
+    pub fn actions_for(&self, measures: &[Measure]) -> Vec<Action> {
+        let m = &self.cell.file.measures;
+        let rank = |x: &Measure| match x {
+            Measure::PhysicalBarrier(_) => (0, 0.0, 0.0),
+            Measure::DetectionBarrier(b) => (1, b.active_s[0], 0.0),
+            Measure::TcpZone(z) => (2, z.active_s.map_or(f64::NEG_INFINITY, |w| w[0]), z.min_m[0]),
+        };
+        let mut ordered: Vec<&Measure> = measures.iter().collect();
+        ordered.sort_by(|a, b| {
+            let (ka, ta, xa) = rank(a);
+            let (kb, tb, xb) = rank(b);
+            ka.cmp(&kb).then(ta.total_cmp(&tb)).then(xa.total_cmp(&xb))
+        });
+        let xy = |p: [f32; 2]| [p[0], p[1], 0.0];
+        let (mut out, mut zones) = (Vec::new(), 0);
+        for measure in ordered {
+            let mut actions = Vec::new();
+            match measure {
+                Measure::PhysicalBarrier(b) => {
+                    for (i, p) in b.points.iter().take(m.physical_barrier.max_points).enumerate() {
+                        let kind = if i == 0 { ActionType::Fence } else { ActionType::Point };
+                        actions.push(Action { kind, p: xy(self.floor_params(*p)) });
+                    }
+                }
+                Measure::DetectionBarrier(b) => {
+                    actions.push(Action { kind: ActionType::Curtain, p: self.window_params(b.active_s) });
+                    for p in b.points.iter().take(m.detection_barrier.max_points) {
+                        actions.push(Action { kind: ActionType::Point, p: xy(self.floor_params(*p)) });
+                    }
+                }
+                Measure::TcpZone(z) => {
+                    actions.push(Action { kind: ActionType::Zone, p: self.space_params(z.min_m) });
+                    actions.push(Action { kind: ActionType::Point, p: self.space_params(z.max_m) });
+                    if let Some(w) = z.active_s {
+                        actions.push(Action { kind: ActionType::Point, p: self.window_params(w) });
+                    }
+                }
+            }
+            let is_zone = matches!(measure, Measure::TcpZone(_));
+            // END needs the last action.
+            if out.len() + actions.len() < self.max_actions() && (!is_zone || zones < self.cell.max_zones()) {
+                zones += usize::from(is_zone);
+                out.extend(actions);
+            }
+        }
+        out.push(Action { kind: ActionType::End, p: [0.0; 3] });
+        out
+    }
+
     /// Observation sizes: grids `[N_T, C, N_H, N_W]`, tcp `[N_T, 3 + 6·N_TCP]`,
     /// actions `[N_max, 8]`, mask `[5]`.
     pub fn observation_sizes(&self) -> [usize; 4] {

@@ -135,8 +135,8 @@ pub fn frame_bounds<'a>(
                             let b = stretch_bound(
                                 robot,
                                 chain,
-                                &start,
-                                &end,
+                                start,
+                                end,
                                 &spans[s * nj..(s + 1) * nj],
                                 times[s + 1] - times[s],
                             );

@@ -296,6 +296,21 @@ struct TrainArgs {
     /// Transformer encoder layers (a resumed run keeps its own).
     #[arg(long, value_name = "N", default_value_t = 1)]
     layers: usize,
+    /// Before PPO, clone an expert: `riskrl propose` with this policy (its proposal
+    /// and the whole-grid zone, each polished) on every training cell; the network
+    /// learns to propose what that ends on (docs/training.md, "Imitating the expert").
+    /// With --steps 0, cloning alone.
+    #[arg(long, value_name = "POLICY.onnx")]
+    imitate: Option<PathBuf>,
+    /// Sets each of the expert's polish runs judges at most.
+    #[arg(long, value_name = "N", default_value_t = 1000, requires = "imitate")]
+    expert_moves: usize,
+    /// The expert's time per cell, s.
+    #[arg(long, value_name = "S", default_value_t = 60.0, requires = "imitate")]
+    expert_budget: f64,
+    /// Passes of cloning over the expert's answers.
+    #[arg(long, value_name = "N", default_value_t = 60, requires = "imitate")]
+    imitation_epochs: usize,
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -718,6 +733,26 @@ fn train_command(a: TrainArgs) -> Result<i32, Error> {
             ..Default::default()
         },
         progress: true,
+        imitate: match a.imitate {
+            Some(expert) => {
+                if !(a.expert_budget > 0.0 && a.expert_budget <= MAX_BUDGET_S) {
+                    return Err(usage_error(
+                        "--expert-budget",
+                        format!(
+                            "the budget is seconds, more than 0 and at most {MAX_BUDGET_S}; got {}",
+                            riskrl::text::number(a.expert_budget)
+                        ),
+                    ));
+                }
+                Some(riskrl::learn::imitate::ImitationOptions {
+                    expert,
+                    polish_moves: a.expert_moves,
+                    budget: std::time::Duration::from_secs_f64(a.expert_budget),
+                    epochs: a.imitation_epochs,
+                })
+            }
+            None => None,
+        },
     };
     let mut trainer = Trainer::new(options)?;
     let last = trainer.run()?;

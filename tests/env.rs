@@ -240,6 +240,65 @@ fn point_parameters_follow_the_open_measure() {
     assert_eq!(env.params_used(ActionType::Point), xy, "a zone's window");
 }
 
+/// A set written as actions and replayed rebuilds the set: the fence's and the
+/// curtain's points and the curtain's window to float rounding of the [-1, 1]
+/// parameters, the zone as the safety controller takes it, in the canonical order
+/// (fences, curtains, zones by window start) whatever the order given; END last.
+/// The coordinates are worked out by hand on the policy grid of workspace-sharing
+/// (16 × 16 cells over its 3.2 × 3.2 m grid from the origin (-1.6, -1.6)); the fence
+/// and the curtain cut off corners away from the arm and the unloading area.
+#[test]
+fn a_set_written_as_actions_is_rebuilt_by_replaying_them() {
+    use riskrl::measures::{DetectionBarrier, PhysicalBarrier, TcpZone};
+    let spec = spec("workspace-sharing", small());
+    let (t0, span) = (spec.scene.path.start_s(), spec.scene.path.duration_s());
+    let zone = TcpZone {
+        min_m: [-0.8, -0.4, 0.0],
+        max_m: [0.4, 0.8, 1.25],
+        active_s: Some([t0 + 0.25 * span, t0 + 0.75 * span]),
+        speed_limit_mps: None,
+    };
+    let fence = PhysicalBarrier { points: vec![[-1.6, -1.2], [-1.2, -1.6]] };
+    let curtain = DetectionBarrier { points: vec![[1.6, -1.2], [1.2, -1.6]], active_s: [t0, t0 + 0.5 * span] };
+    let set = vec![
+        Measure::TcpZone(zone),
+        Measure::DetectionBarrier(curtain.clone()),
+        Measure::PhysicalBarrier(fence.clone()),
+    ];
+    let actions = spec.actions_for(&set);
+    let kinds: Vec<ActionType> = actions.iter().map(|a| a.kind).collect();
+    use ActionType::*;
+    assert_eq!(kinds, [Fence, Point, Curtain, Point, Point, Zone, Point, Point, End]);
+    // x = -1.6 + (p + 1) / 2 × 3.2: -1.2 m is p = -0.75, 0.4 m is 0.25; the zone's z
+    // 1.25 m of 2.5 m is 0.
+    assert!((actions[0].p[0] + 1.0).abs() < 1e-6 && (actions[0].p[1] + 0.75).abs() < 1e-6);
+    assert!((actions[6].p[0] - 0.25).abs() < 1e-6 && (actions[6].p[2]).abs() < 1e-6);
+    // The curtain's window: the first half of the cycle, p from -1 to 0.
+    assert!((actions[2].p[0] + 1.0).abs() < 1e-6 && actions[2].p[1].abs() < 1e-6);
+    let mut env = Env::new(spec.clone());
+    for a in &actions {
+        env.step(*a);
+    }
+    let built = env.measures();
+    assert_eq!(built.len(), 3, "{built:?}; rejections {:?}", env.rejections);
+    let close = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+        a.iter().zip(b).all(|(p, q)| (p[0] - q[0]).abs() < 1e-5 && (p[1] - q[1]).abs() < 1e-5)
+    };
+    match (&built[0], &built[1], &built[2]) {
+        (Measure::PhysicalBarrier(f), Measure::DetectionBarrier(c), Measure::TcpZone(z)) => {
+            assert!(close(&f.points, &fence.points), "{f:?}");
+            assert!(close(&c.points, &curtain.points), "{c:?}");
+            assert!(
+                (c.active_s[0] - curtain.active_s[0]).abs() < 1e-4
+                    && (c.active_s[1] - curtain.active_s[1]).abs() < 1e-4
+            );
+            let fitted = riskrl::controller::fit_zone(&zone, &spec.cell.controller, &spec.cell.zone_bounds());
+            assert!((0..3).all(|k| (z.min_m[k] - fitted.min_m[k]).abs() < 1e-5 && (z.max_m[k] - fitted.max_m[k]).abs() < 1e-5), "{z:?} against {fitted:?}");
+        }
+        other => panic!("not in the canonical order: {other:?}"),
+    }
+}
+
 /// tiny-aisle without its last waypoint: an open path (4.68 s), so that the cycle
 /// time's end frames weigh ½ (docs/risk-model.md §10.4).
 fn open_path_spec(config: EnvConfig) -> Arc<EnvSpec> {

@@ -162,8 +162,14 @@ fn the_same_seed_gives_the_same_proposal_and_the_table_names_the_policy() {
     };
     assert_eq!(measures(&a.1), measures(&b.1), "{}\n{}", a.1, b.1);
     assert!(a.1.contains("Proposer: policy") && a.1.contains("5 rollouts"), "{}", a.1);
-    // Zero figures (the zone volume-time before any measure) print without a sign.
-    assert!(!a.1.contains("-0.0"), "{}", a.1);
+    // Zero figures (the zone volume-time before any measure) print without a sign: no
+    // "-0.0…0" with only zeros after the point (a coordinate -0.06 is no zero).
+    let text = &a.1;
+    let signed_zero = text.match_indices("-0.").any(|(i, m)| {
+        let digits: String = text[i + m.len()..].chars().take_while(|c| c.is_ascii_digit()).collect();
+        !digits.is_empty() && digits.chars().all(|c| c == '0')
+    });
+    assert!(!signed_zero, "{}", a.1);
 }
 
 #[test]

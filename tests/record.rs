@@ -329,9 +329,9 @@ fn models_readme_describes_the_engineers_workspace_sharing_file() {
     let zones = file.lines().filter(|l| l.trim_start().starts_with("- tcp_zone")).count();
     let fences = file.lines().filter(|l| l.trim_start().starts_with("- physical_barrier")).count();
     assert_eq!((zones, fences), (2, 0));
-    let row = readme.lines().find(|l| l.starts_with("| workspace-sharing: cycle time |")).expect("the row");
+    let row = readme.lines().find(|l| l.starts_with("| workspace-sharing |")).expect("the row");
     let engineer = row.split('|').nth(4).unwrap().trim();
-    assert!(engineer.ends_with("(2 zones)"), "{engineer}");
+    assert!(engineer.contains(", 2 zones,"), "{engineer}");
 }
 
 #[test]

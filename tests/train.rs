@@ -27,6 +27,7 @@ fn tiny_options(out: PathBuf, steps: u64, resume: bool) -> TrainOptions {
         minibatches: 4,
         policy: PolicyConfig::default(),
         progress: false,
+        imitate: None,
     }
 }
 
@@ -359,6 +360,7 @@ fn ppo_learns_an_accepted_proposal_for_the_tiny_cell() {
         minibatches: 4,
         policy: PolicyConfig::default(),
         progress: false,
+        imitate: None,
     };
     let started = Instant::now();
     let mut trainer = Trainer::new(options).unwrap();
@@ -378,4 +380,51 @@ fn ppo_learns_an_accepted_proposal_for_the_tiny_cell() {
         .unwrap();
     assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stdout));
     eprintln!("accepted after {updates} updates ({} steps), {:.1?}", trainer.ppo.global_step, started.elapsed());
+}
+
+/// `--imitate`: the expert (`propose` with the shipped policy) answers for the cell,
+/// its answer is written as a measures file that `verify` accepts, the network is
+/// cloned on the replayed actions (the negative log-likelihood falls pass by pass),
+/// and a second run with the same cell, expert and moves reads the answer back
+/// instead of proposing again.
+#[test]
+fn imitation_clones_the_experts_verified_answer_and_reuses_it() {
+    tch::set_num_threads(1);
+    let cell = common::examples().join("workspace-sharing/cell.yaml");
+    let out = common::scratch_dir("train-imitate");
+    let options = || TrainOptions {
+        cells: vec![cell.clone()],
+        steps: 0,
+        imitate: Some(riskrl::learn::imitate::ImitationOptions {
+            expert: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/policy.onnx"),
+            polish_moves: 40,
+            budget: std::time::Duration::from_secs(30),
+            epochs: 6,
+        }),
+        ..tiny_options(out.clone(), 0, false)
+    };
+    let mut trainer = Trainer::new(options()).unwrap();
+    trainer.run().unwrap();
+    assert_eq!(trainer.ppo.global_step, 0, "cloning takes no environment steps");
+    let answer = out.join("demonstrations/workspace-sharing.measures.yaml");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_riskrl"))
+        .args(["verify", &cell.to_string_lossy(), "--measures", &answer.to_string_lossy()])
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stdout));
+    let nll: Vec<f64> = metrics(&out).iter().filter_map(|l| l.get("nll").and_then(|v| v.as_f64())).collect();
+    assert_eq!(nll.len(), 6, "a line per pass");
+    assert!(nll.iter().all(|v| v.is_finite()) && nll[5] < nll[0], "{nll:?}");
+    let checkpoint: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap()).unwrap();
+    let record = &checkpoint["imitation"];
+    assert_eq!(record["accepted"], 1, "{record}");
+    assert!(record["samples"].as_u64().unwrap() >= 3, "a zone is three actions and END: {record}");
+    assert!(record["expert_s"].as_f64().unwrap() > 0.0);
+    // Again, fresh network, same folder: the answer is read back.
+    let mut again = Trainer::new(options()).unwrap();
+    again.run().unwrap();
+    let checkpoint: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(checkpoint["imitation"]["expert_s"].as_f64(), Some(0.0), "{}", checkpoint["imitation"]);
 }

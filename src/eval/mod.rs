@@ -75,6 +75,52 @@ pub struct CellResult {
     pub first_accepted_s: Option<f64>,
     /// Complete action sequences tried: the search's assessments, the policy's rollouts.
     pub assessments: u64,
+    /// The ablation: the proposer's answer before polish at the cell's own resolution,
+    /// and what polish reached from each start (the refined check holding). Absent
+    /// from shards written before riskrl reported it.
+    #[serde(default)]
+    pub ablation: Option<Ablation>,
+}
+
+/// What the proposer contributes beside polish, for one cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ablation {
+    /// The proposer's own answer, unpolished: accepted, and its cost when accepted.
+    pub raw_accepted: bool,
+    pub raw_cost: Option<f64>,
+    /// Polish from the proposer's answer, and from the whole-grid zone alone, at the
+    /// same moves (absent where that start is not accepted or nothing it reached holds).
+    pub from_proposer: Option<f64>,
+    pub from_whole_grid: Option<f64>,
+    /// The start the proposal came from: `proposer`, `whole_grid_zone`, or the
+    /// alternative that came out cheapest.
+    pub start: Option<String>,
+}
+
+impl Ablation {
+    fn of(p: &Proposal) -> Ablation {
+        let run = |start: &str| p.polish.iter().find(|r| r.start == start).and_then(|r| r.result_cost);
+        Ablation {
+            raw_accepted: p.raw.accepted,
+            raw_cost: p.raw.cost.map(|c| c.total),
+            from_proposer: run("proposer"),
+            from_whole_grid: run("whole_grid_zone"),
+            start: p.accepted().then(|| p.alternatives.first().map(|a| a.start.to_string())).flatten(),
+        }
+    }
+
+    /// Which start polish did better from: the proposer's (`Less`), the whole-grid
+    /// zone's (`Greater`), level, or neither reached anything (`None`).
+    fn winner(&self) -> Option<std::cmp::Ordering> {
+        use std::cmp::Ordering::*;
+        match (self.from_proposer, self.from_whole_grid) {
+            (Some(p), Some(w)) if (p - w).abs() <= COST_EPSILON => Some(Equal),
+            (Some(p), Some(w)) => Some(if p < w { Less } else { Greater }),
+            (Some(_), None) => Some(Less),
+            (None, Some(_)) => Some(Greater),
+            (None, None) => None,
+        }
+    }
 }
 
 /// A baseline's figures in an `eval` row.
@@ -140,6 +186,7 @@ impl CellResult {
             wall_s: p.wall_s,
             first_accepted_s: p.proposer.first_accepted_s(),
             assessments: p.proposer.sequences(),
+            ablation: Some(Ablation::of(p)),
         }
     }
 }
@@ -193,6 +240,15 @@ pub struct EvalSummary {
     pub at_reference_cost: usize,
     /// In how many cells each check fails.
     pub failing_checks: BTreeMap<String, usize>,
+    /// The ablation over the cells that report it: raw answers accepted, the median
+    /// of raw cost ÷ proposal cost where both are accepted, and on how many cells
+    /// polish from the proposer's answer ended cheaper than from the whole-grid zone,
+    /// dearer, or level.
+    pub raw_accepted: usize,
+    pub median_raw_cost_ratio: Option<f64>,
+    pub proposer_start_won: usize,
+    pub whole_grid_start_won: usize,
+    pub starts_level: usize,
 }
 
 /// The run's wall times, apart from the summary: they differ from machine to machine.
@@ -347,7 +403,21 @@ pub fn summarise(run: &EvalRun, cells: Vec<CellResult>) -> EvalReport {
         }
     }
     let valid_reference = |c: &CellResult| c.reference.as_ref().map(|r| r.figures).filter(|f| f.accepted);
+    let ablations: Vec<(&CellResult, &Ablation)> =
+        cells.iter().filter_map(|c| c.ablation.as_ref().map(|a| (c, a))).collect();
+    let won = |o: std::cmp::Ordering| ablations.iter().filter(|(_, a)| a.winner() == Some(o)).count();
     let summary = EvalSummary {
+        raw_accepted: ablations.iter().filter(|(_, a)| a.raw_accepted).count(),
+        median_raw_cost_ratio: median(
+            ablations
+                .iter()
+                .filter(|(c, _)| c.accepted && c.cost > COST_EPSILON)
+                .filter_map(|(c, a)| a.raw_cost.map(|r| r / c.cost))
+                .collect(),
+        ),
+        proposer_start_won: won(std::cmp::Ordering::Less),
+        whole_grid_start_won: won(std::cmp::Ordering::Greater),
+        starts_level: won(std::cmp::Ordering::Equal),
         cells: cells.len(),
         accepted: accepted.len(),
         acceptance_rate: accepted.len() as f64 / cells.len().max(1) as f64,
@@ -434,6 +504,8 @@ fn rows(r: &EvalReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
         "÷ whole-grid's: cycle time, cost",
         "reference: cycle time, cost",
         "cost ÷ reference's",
+        "raw answer: cost",
+        "polished from answer, from whole-grid zone",
         "first accepted (s)",
         "wall time (s)",
     ];
@@ -464,6 +536,15 @@ fn rows(r: &EvalReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
                     Some(_) => "NOT ACCEPTED: no valid reference".into(),
                 },
                 opt(c.cost_ratio_to_reference, |r| fixed(r, 2)),
+                match &c.ablation {
+                    Some(a) if a.raw_accepted => opt(a.raw_cost, |v| fixed(v, 3)),
+                    Some(_) => "not accepted".into(),
+                    None => "–".into(),
+                },
+                c.ablation.as_ref().map_or("–".into(), |a| {
+                    let cost = |v: Option<f64>| opt(v, |v| fixed(v, 3));
+                    format!("{}, {}", cost(a.from_proposer), cost(a.from_whole_grid))
+                }),
                 opt(c.first_accepted_s, |t| fixed(t, 2)),
                 fixed(c.wall_s, 2),
             ]
@@ -531,6 +612,17 @@ fn summary_lines(r: &EvalReport) -> Vec<String> {
             s.cheaper_than_engineer
         ));
     }
+    lines.push(format!(
+        "Ablation: the proposer's own answer before polish is accepted on {} of {}, at a median cost ÷ the \
+         proposal's of {}. Polish from the proposer's answer ends cheaper than polish from the whole-grid zone \
+         alone (same moves) on {}, dearer on {}, level on {}.",
+        s.raw_accepted,
+        s.cells,
+        opt(s.median_raw_cost_ratio, |v| fixed(v, 2)),
+        count(s.proposer_start_won, "cell", "cells"),
+        s.whole_grid_start_won,
+        s.starts_level
+    ));
     if !s.failing_checks.is_empty() {
         let failing: Vec<String> =
             s.failing_checks.iter().map(|(id, n)| format!("{id} in {}", count(*n, "cell", "cells"))).collect();

@@ -14,6 +14,8 @@ pub mod adam;
 #[cfg(feature = "train")]
 pub mod export;
 #[cfg(feature = "train")]
+pub mod imitate;
+#[cfg(feature = "train")]
 pub mod mlp;
 #[cfg(feature = "train")]
 pub mod policy;
@@ -21,6 +23,23 @@ pub mod policy;
 pub mod ppo;
 #[cfg(feature = "train")]
 pub mod train;
+
+/// A file the training could not read or write, named.
+#[cfg(feature = "train")]
+fn file_error(what: &str, path: &std::path::Path, e: impl std::fmt::Display) -> crate::error::Error {
+    crate::error::Error::Runtime(format!("cannot {what} {}: {e}", crate::text::shown_path(path)))
+}
+
+/// A cell name as a file name: letters, digits, '-' and '_' kept, the rest '_'.
+#[cfg(feature = "train")]
+fn safe_file_stem(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .take(80)
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect();
+    if s.is_empty() { "cell".into() } else { s }
+}
 
 /// How one part of an observation is kept in the rollout buffer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

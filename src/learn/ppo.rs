@@ -430,7 +430,7 @@ impl<N: ActorCritic> Ppo<N> {
             for (m, indices) in order.chunks(mb).enumerate() {
                 let batch = self.rollout.batch(indices);
                 let rows = indices.len();
-                let t = self.tensors(&batch, indices);
+                let t = self.tensors(&self.rollout, &batch, indices);
                 let adv = gather(&advantages, indices, self.device());
                 let ret = gather(&returns, indices, self.device());
                 let heads = self.net.forward(&t.obs);
@@ -471,7 +471,52 @@ impl<N: ActorCritic> Ppo<N> {
         stats
     }
 
-    fn tensors(&self, b: &Batch, indices: &[usize]) -> BatchTensors {
+    /// Behaviour cloning on `demos` (an expert's actions, each stored with its
+    /// observation, masks and the step's reward): one pass of minibatches of
+    /// `minibatch` samples in a fresh order at `learning_rate`, minimising the negative
+    /// log-likelihood of the expert's type and of the parameters that type uses (the
+    /// log-probability PPO's ratio is made of), plus `vf_coef` times the value head's
+    /// squared error against the demonstrations' discounted returns, so that a PPO run
+    /// after it starts with a critic. Returns the pass's mean negative log-likelihood.
+    /// `returns` holds a return per sample.
+    pub fn clone_pass(&mut self, demos: &Rollout, returns: &[f32], minibatch: usize, learning_rate: f64) -> f64 {
+        self.opt.set_lr(learning_rate);
+        let mut order: Vec<usize> = (0..demos.len()).collect();
+        shuffle(&mut order, &mut self.rng);
+        let (mut total, mut count) = (0.0, 0usize);
+        for indices in order.chunks(minibatch.max(1)) {
+            let batch = demos.batch(indices);
+            let t = self.tensors(demos, &batch, indices);
+            let heads = self.net.forward(&t.obs);
+            let ev = self.evaluate(&heads, &t.type_mask, &t.param_use, &t.kinds, &t.params);
+            let nll = -ev.log_prob.mean(Kind::Float);
+            let ret = gather(returns, indices, self.device());
+            let v_loss = (&heads.value - ret).square().mean(Kind::Float) * 0.5;
+            let loss = &nll + v_loss * self.config.vf_coef;
+            self.opt.backward_step_clip_norm(&loss, self.config.max_grad_norm);
+            total += f64::try_from(&nll).expect("scalar") * indices.len() as f64;
+            count += indices.len();
+        }
+        total / count.max(1) as f64
+    }
+
+    /// The mean negative log-likelihood of `demos` under the network, without training.
+    pub fn clone_loss(&self, demos: &Rollout, minibatch: usize) -> f64 {
+        let _guard = tch::no_grad_guard();
+        let order: Vec<usize> = (0..demos.len()).collect();
+        let mut total = 0.0;
+        for indices in order.chunks(minibatch.max(1)) {
+            let batch = demos.batch(indices);
+            let t = self.tensors(demos, &batch, indices);
+            let heads = self.net.forward(&t.obs);
+            let ev = self.evaluate(&heads, &t.type_mask, &t.param_use, &t.kinds, &t.params);
+            total += f64::try_from(ev.log_prob.sum(Kind::Float)).expect("scalar");
+        }
+        -total / demos.len().max(1) as f64
+    }
+
+    /// The samples at `indices` of `rollout` (their `b`) as tensors on the device.
+    fn tensors(&self, rollout: &Rollout, b: &Batch, indices: &[usize]) -> BatchTensors {
         let d = self.device();
         let rows = indices.len();
         let (type_mask, param_use) = self.masks(&b.type_masks, &b.param_use, rows);
@@ -481,7 +526,7 @@ impl<N: ActorCritic> Ppo<N> {
         // into a second one from inside it.
         let mut floats = None;
         let levels = filled([rows, nl], |levels| {
-            floats = Some(filled([rows, nf], |floats| self.rollout.observations_into(indices, levels, floats)));
+            floats = Some(filled([rows, nf], |floats| rollout.observations_into(indices, levels, floats)));
         });
         let floats = floats.expect("written with the levels");
         BatchTensors {

@@ -12,14 +12,15 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn};
 
-use super::EnvShape;
+use super::imitate::{self, ImitatedCell, ImitationOptions, ImitationRecord};
 use super::policy::{ObsDims, PolicyConfig, RiskPolicy};
 use super::ppo::{ActorCritic, ObsBatch, Ppo, PpoConfig, RateAnchor, UpdateStats, deterministic_action};
 use super::risk_env::{RiskVecEnv, observe_one};
+use super::{EnvShape, file_error as runtime, safe_file_stem};
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, Action, CHANNELS, Env, EnvConfig, EnvSpec, Episode, Observation};
 use crate::error::{Error, InputError};
 use crate::measures::{Measure, validate_measure};
-use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
+use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest, sha256_hex};
 use crate::onnx::training_set::{CellTraits, TrainingSet};
 use crate::propose::{AssessedCell, file_form, measures_file_text};
 use crate::svg::{CurvePoint, learning_curve};
@@ -97,6 +98,9 @@ pub struct TrainOptions {
     /// The network of a new run (a resumed run keeps its checkpoint's).
     pub policy: PolicyConfig,
     pub progress: bool,
+    /// Clone an expert's answers before PPO (`--imitate`); a resumed run that has
+    /// cloned already does not clone again.
+    pub imitate: Option<ImitationOptions>,
 }
 
 /// The checkpoint's JSON: everything needed to rebuild the network and go on.
@@ -136,6 +140,9 @@ pub struct Checkpoint {
     /// The ranges of the training cells' features, for the policy file's metadata.
     #[serde(default)]
     pub training_set: Option<TrainingSet>,
+    /// What cloning the expert did, when the run began with it.
+    #[serde(default)]
+    pub imitation: Option<ImitationRecord>,
 }
 
 fn observation_v1() -> Observation {
@@ -192,14 +199,11 @@ pub struct Trainer {
     best_policy: Option<BestPolicy>,
     /// The ranges of the training cells' features, for the checkpoint.
     training_set: TrainingSet,
+    imitation: Option<ImitationRecord>,
 }
 
 fn usage(option: &str, message: String) -> Error {
     Error::Input(InputError::new(Path::new("command line"), option, message))
-}
-
-fn runtime(what: &str, path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Runtime(format!("cannot {what} {}: {e}", shown_path(path)))
 }
 
 impl Trainer {
@@ -315,7 +319,9 @@ impl Trainer {
         }
         let wall_before_s = checkpoint.as_ref().map_or(0.0, |c| c.wall_s);
         let best_policy = checkpoint.as_ref().and_then(|c| c.best_policy.clone());
+        let imitation = checkpoint.as_ref().and_then(|c| c.imitation.clone());
         Ok(Trainer {
+            imitation,
             steps_at_start: ppo.global_step,
             options,
             ppo,
@@ -332,8 +338,15 @@ impl Trainer {
     /// Trains until `--steps`, evaluating and saving every `eval_every` iterations and
     /// at the end.
     pub fn run(&mut self) -> Result<Vec<Evaluation>, Error> {
-        let bar = self.progress_bar();
         let mut last = Vec::new();
+        if let Some(options) = self.options.imitate.clone()
+            && self.imitation.is_none()
+        {
+            self.imitate(&options)?;
+            last = self.evaluate()?;
+            self.save()?;
+        }
+        let bar = self.progress_bar();
         while self.ppo.global_step < self.options.steps {
             if let Some(e) = self.update()? {
                 last = e;
@@ -343,6 +356,59 @@ impl Trainer {
         }
         bar.finish_and_clear();
         Ok(last)
+    }
+
+    /// Clones the expert's answers on the training cells (`learn::imitate`), each
+    /// pass logged to the metrics.
+    fn imitate(&mut self, options: &ImitationOptions) -> Result<(), Error> {
+        let cells: Vec<ImitatedCell> = self
+            .cells
+            .iter()
+            .map(|c| ImitatedCell {
+                path: &c.assessed.cell.path,
+                name: &c.file.name,
+                sha256: &c.file.sha256,
+                assessed: &c.assessed,
+                spec: &c.spec,
+            })
+            .collect();
+        let imitate::Answers { answers, from_reference, expert_s } =
+            imitate::demonstrations(&cells, options, &self.options.out, self.options.progress)?;
+        let started = Instant::now();
+        let replayed = imitate::replay(&cells, &answers);
+        let metrics = self.options.out.join(METRICS);
+        let mut log = |epoch: usize, nll: f64, held_out: Option<f64>| {
+            let line = serde_json::json!({
+                "imitation_epoch": epoch,
+                "nll": nll,
+                "held_out_nll": held_out,
+                "wall_s": started.elapsed().as_secs_f64(),
+            });
+            append_line(&metrics, &line.to_string())
+        };
+        let (kept_epoch, nll, held_out_nll) =
+            imitate::clone_expert(&mut self.ppo, &replayed, options.epochs, self.options.progress, &mut log)?;
+        self.imitation = Some(ImitationRecord {
+            expert: shown_path(&options.expert),
+            expert_sha256: sha256_hex(
+                &crate::files::read_capped(&options.expert, "policy file", crate::onnx::runtime::MAX_MODEL_BYTES)
+                    .map_err(|m| runtime("read", &options.expert, m))?,
+            ),
+            polish_moves: options.polish_moves,
+            cells: cells.len(),
+            accepted: replayed.answers,
+            from_reference,
+            replay_success: replayed.success,
+            samples: replayed.train.len(),
+            held_out_samples: replayed.held_out.len(),
+            epochs: options.epochs,
+            kept_epoch,
+            nll,
+            held_out_nll,
+            expert_s,
+            cloning_s: started.elapsed().as_secs_f64(),
+        });
+        Ok(())
     }
 
     /// One PPO update, logged; every `eval_every` updates and at `--steps` also the
@@ -414,10 +480,7 @@ impl Trainer {
             "update_s": s.update_s,
             "deterministic": evaluations,
         });
-        let path = self.options.out.join(METRICS);
-        let mut file =
-            OpenOptions::new().create(true).append(true).open(&path).map_err(|e| runtime("write", &path, e))?;
-        writeln!(file, "{line}").map_err(|e| runtime("write", &path, e))
+        append_line(&self.options.out.join(METRICS), &line.to_string())
     }
 
     /// One deterministic episode per cell. A success is verified at the cell's own
@@ -508,6 +571,7 @@ impl Trainer {
             observation: Observation::CURRENT,
             rate_anchor: Some(self.ppo.rate_anchor),
             training_set: Some(self.training_set.clone()),
+            imitation: self.imitation.clone(),
         }
     }
 
@@ -529,8 +593,10 @@ fn check_options(o: &TrainOptions) -> Result<(), Error> {
     if !(1..=MAX_ENVS).contains(&o.envs) {
         return Err(usage("--envs", format!("environments are 1 to {MAX_ENVS}; got {}", o.envs)));
     }
-    if !(1..=MAX_STEPS).contains(&o.steps) {
-        return Err(usage("--steps", format!("steps are 1 to {MAX_STEPS}; got {}", o.steps)));
+    // Cloning alone (`--imitate` and no PPO) is 0 steps.
+    let fewest = u64::from(o.imitate.is_none());
+    if !(fewest..=MAX_STEPS).contains(&o.steps) {
+        return Err(usage("--steps", format!("steps are {fewest} to {MAX_STEPS}; got {}", o.steps)));
     }
     if o.eval_every == 0 {
         return Err(usage("--eval-every", "evaluate at least every update (1 or more)".into()));
@@ -634,6 +700,12 @@ pub fn keep_freed_memory() {
         libc::mallopt(libc::M_MMAP_THRESHOLD, ONE_GIB);
         libc::mallopt(libc::M_TRIM_THRESHOLD, ONE_GIB);
     }
+}
+
+/// Appends one line to a log file (created if missing).
+fn append_line(path: &Path, line: &str) -> Result<(), Error> {
+    let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(|e| runtime("write", path, e))?;
+    writeln!(file, "{line}").map_err(|e| runtime("write", path, e))
 }
 
 /// PPO settings for the risk environment: CleanRL's defaults, with rollouts of 32
@@ -868,16 +940,6 @@ fn curve_point(line: &str) -> Option<CurvePoint> {
         return_max: f("return_max")?,
         success_rate: f("success_rate")?,
     })
-}
-
-/// A cell name as a file name: letters, digits, '-' and '_' kept, the rest '_'.
-fn safe_file_stem(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .take(80)
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
-        .collect();
-    if s.is_empty() { "cell".into() } else { s }
 }
 
 /// Runs the deterministic policy (argmax type, mean parameters) for one episode from

@@ -319,6 +319,9 @@ pub struct PolishRun {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub policy_resolution: Option<PolishStats>,
     pub cell_resolution: PolishStats,
+    /// What the run ended on after the refined check (the user's weights), when
+    /// anything it passed through holds.
+    pub result_cost: Option<f64>,
     /// Sets polish kept that the next check refused (the cell's own resolution after
     /// the policy's, the refined check after polish), walked back over.
     pub walked_back: usize,
@@ -332,11 +335,29 @@ pub struct Alternative {
     /// What it favours: `least cost` (the user's weights), `most floor`, `least cycle
     /// time`, `fewest measures`.
     pub favours: &'static str,
+    /// The start its polish came from: `proposer`, `whole_grid_zone`, or (for the
+    /// alternatives after the proposal) what it favours, polished from the proposal.
+    pub start: &'static str,
     pub measures: Vec<Measure>,
     pub cost: Cost,
     /// Its refined check (it holds: nothing else is an alternative).
     #[serde(skip)]
     pub refined: RefinedCheck,
+}
+
+/// The proposer's own answer before polish (JSON `raw`): the best of its candidates
+/// that the cell's own resolution accepts, else the best it had, not accepted. It
+/// shows what the proposer contributes beside polish (the ablation of `eval`).
+#[derive(Debug, Clone, Serialize)]
+pub struct RawProposal {
+    pub accepted: bool,
+    /// Its cost when accepted.
+    pub cost: Option<Cost>,
+    pub measures: usize,
+    /// How far the policy's deterministic answer was grown before the cell's own
+    /// resolution accepted it (`polish::grown`: units of 50 mm a side and 2 % of the
+    /// cycle at each end of a window; 0 when it was accepted as it came).
+    pub growth: f64,
 }
 
 /// A proposal verified at the cell's own resolution and at finer sampling.
@@ -347,6 +368,8 @@ pub struct Proposal {
     pub applied: Applied,
     pub report: Report,
     pub proposer: ProposerInfo,
+    /// The proposer's answer before polish.
+    pub raw: RawProposal,
     /// The refined check of the proposal (absent when nothing was accepted to check).
     pub refined: Option<RefinedCheck>,
     /// The cell at finer sampling, kept for checking other sets of measures the same
@@ -400,6 +423,8 @@ pub struct ProposalJson<'a> {
     /// Why each measure is there.
     pub reasons: &'a [MeasureReason],
     pub polish: &'a [PolishRun],
+    /// The proposer's answer before polish.
+    pub raw: &'a RawProposal,
     /// The proposal first, then the other accepted sets on the cost frontier.
     pub alternatives: &'a [Alternative],
     pub timings: &'a Timings,
@@ -451,6 +476,7 @@ impl Proposal {
             refined: self.refined.as_ref(),
             reasons: &self.reasons,
             polish: &self.polish,
+            raw: &self.raw,
             alternatives: &self.alternatives,
             timings: &self.timings,
             notes: &self.report.notes,
@@ -547,7 +573,7 @@ impl Proposal {
                 let from = if FAVOURS.contains(&p.start) {
                     format!("for the alternative favouring {} (from the proposal)", p.start)
                 } else {
-                    format!("from the {}", p.start.replace('_', " "))
+                    format!("from the {}", start_name(p.start))
                 };
                 format!(
                     "Polish {from}: {}at the cell's own {} of {} moves kept ({:.1} s{}); {} walked back; refined check {}.",
@@ -561,6 +587,26 @@ impl Proposal {
                 )
             })
             .collect();
+        let raw = match &self.raw.cost {
+            Some(c) if self.raw.accepted && self.raw.growth > 0.0 => format!(
+                "accepted at the cell's own resolution once its zones were grown by {} mm a side (their windows by \
+                 {} % of the cycle at each end), at a cost of {}",
+                crate::text::number(self.raw.growth * polish::GROW_M * 1e3),
+                crate::text::number(self.raw.growth * polish::GROW_CYCLE_SHARE * 1e2),
+                crate::text::fixed(c.total, 3)
+            ),
+            Some(c) if self.raw.accepted => {
+                format!("accepted at the cell's own resolution at a cost of {}", crate::text::fixed(c.total, 3))
+            }
+            _ => "not accepted at the cell's own resolution".to_string(),
+        };
+        lines.push(format!(
+            "The proposer's own answer before polish ({}): {raw}.",
+            crate::text::count(self.raw.measures, "measure", "measures")
+        ));
+        if let Some(a) = self.alternatives.first() {
+            lines.push(format!("The proposal is polished from the {}.", start_name(a.start)));
+        }
         if let Some(r) = &self.refined {
             lines.extend(r.lines());
         }
@@ -645,6 +691,15 @@ impl Proposal {
     }
 }
 
+/// A polish start as a reader names it: the proposer's answer or the whole-grid zone.
+fn start_name(start: &str) -> String {
+    match start {
+        "proposer" => "proposer's answer".into(),
+        favours if FAVOURS.contains(&favours) => format!("best set, polished again favouring {favours}"),
+        other => other.replace('_', " "),
+    }
+}
+
 /// Coordinates of written measures are rounded to 1 mm (steps per metre): far below
 /// what anyone builds to, and it keeps the file readable.
 const FILE_LENGTH_STEPS_PER_M: f64 = 1e3;
@@ -702,6 +757,9 @@ pub fn file_form(measures: &[Measure], cell: &Cell) -> Vec<Measure> {
 const SEARCH_SHARE: f64 = 0.5;
 /// Successes at the policy resolution tried as starting points, best first.
 const STARTS_TRIED: usize = 8;
+/// Growths tried on the policy's deterministic answer when the cell's own resolution
+/// refuses it (`polish::grown`), smallest first.
+const GROWTH: [f64; 4] = [1.0, 2.0, 4.0, 8.0];
 /// Sets polish judges at most per run, unless told otherwise: a bound beside the clock.
 pub const MAX_POLISH_EVALUATIONS: usize = 5_000;
 
@@ -736,7 +794,7 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     let refiner = Refiner::new(&assessed.cell, &assessed.scene.robot)?;
     let refined_cells_s = start.elapsed().as_secs_f64();
     let mut judge = CellJudge::new(&assessed, refiner.frames(), assessed.cell.file.cost);
-    let Proposed { spec, ranked, info: mut proposer } = match (policy, &options.proposer) {
+    let Proposed { spec, ranked, deterministic, info: mut proposer } = match (policy, &options.proposer) {
         (Some(policy), Proposer::Policy(config)) => roll_out(&assessed, policy, config, path)?,
         (policy, Proposer::Search(config)) => {
             let mut config = config.clone();
@@ -785,7 +843,7 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     };
     let proposed_s = start.elapsed().as_secs_f64();
     let whole = finisher.whole_grid_zone();
-    let starts = finisher.starts(&ranked, &whole);
+    let (starts, raw) = finisher.starts(deterministic.as_ref(), &ranked, &whole);
     let results = finisher.polish_all(&starts, options.alternatives.clamp(1, MAX_ALTERNATIVES));
     let polished_s = start.elapsed().as_secs_f64();
     let verified = finisher.verified;
@@ -835,6 +893,7 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
         applied,
         report,
         proposer,
+        raw,
         refined,
         refiner,
         baselines,
@@ -858,6 +917,9 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
 struct Proposed {
     spec: Arc<EnvSpec>,
     ranked: Vec<(Candidate, Option<bool>)>,
+    /// The policy's deterministic rollout (argmax type, mean parameters): what it
+    /// learnt to propose, whether or not the policy resolution calls it a success.
+    deterministic: Option<Candidate>,
     info: ProposerInfo,
 }
 
@@ -892,7 +954,7 @@ fn search(
         warm_start_model: None,
         warm_start_s: 0.0,
     };
-    Ok(Proposed { spec, ranked: outcome.archive, info: ProposerInfo::Search(info) })
+    Ok(Proposed { spec, ranked: outcome.archive, deterministic: None, info: ProposerInfo::Search(info) })
 }
 
 /// The cell's environment at the policy's resolution; a cell whose observations the
@@ -961,6 +1023,8 @@ fn roll_out(
         )
     });
     let (candidates, stats) = rollouts(&mut policy, &spec, config.samples, config.seed)?;
+    // Rollout 0 is the deterministic one.
+    let deterministic = candidates.first().cloned();
     let ranked: Vec<(Candidate, Option<bool>)> = candidate::rank(candidates).into_iter().map(|c| (c, None)).collect();
     let best = ranked.first().map(|(c, _)| c);
     let m = &policy.metadata;
@@ -983,7 +1047,7 @@ fn roll_out(
         verified: 0,
         first_accepted_s: None,
     };
-    Ok(Proposed { spec, ranked, info: ProposerInfo::Policy { model, rollouts, warning } })
+    Ok(Proposed { spec, ranked, deterministic, info: ProposerInfo::Policy { model, rollouts, warning } })
 }
 
 /// The engineer's file when `--against` names none: `measures.yaml` beside a cell
@@ -1078,20 +1142,68 @@ impl Finisher<'_> {
         }
     }
 
-    /// The best success of `ranked` that the cell's own resolution accepts, and the
-    /// whole-grid zone when accepted, cheapest first.
-    fn starts(&mut self, ranked: &[(Candidate, Option<bool>)], whole: &WholeGrid) -> Vec<Start> {
+    /// The proposer's raw answer, and the whole-grid zone when accepted, cheapest
+    /// first. The raw answer is the cheaper of the policy's `deterministic` rollout and
+    /// the best of `ranked`, each as the cell's own resolution accepts it. Candidates
+    /// that failed at the policy resolution are tried too, the deterministic one
+    /// first: the cell's own frames bound each interval more tightly than the
+    /// policy's few, so a set near the least that holds (what an imitating policy
+    /// proposes) often fails there and is accepted here.
+    fn starts(
+        &mut self,
+        deterministic: Option<&Candidate>,
+        ranked: &[(Candidate, Option<bool>)],
+        whole: &WholeGrid,
+    ) -> (Vec<Start>, RawProposal) {
         let mut out = Vec::new();
-        for (c, verdict) in ranked.iter().filter(|(c, _)| c.success).take(STARTS_TRIED) {
-            if *verdict == Some(false) || Instant::now() >= self.deadline {
+        let best = deterministic.or(ranked.first().map(|(c, _)| c)).map_or(0, |c| c.measures.len());
+        let mut raw = RawProposal { accepted: false, cost: None, measures: best, growth: 0.0 };
+        let mut tried: Vec<Vec<Measure>> = Vec::new();
+        let mut found: Option<(Vec<Measure>, Cost)> = None;
+        let mut raw_growth = 0.0;
+        let first = deterministic.map(|c| (c, None));
+        for (k, (c, verdict)) in
+            first.into_iter().chain(ranked.iter().take(STARTS_TRIED).map(|(c, v)| (c, *v))).enumerate()
+        {
+            if verdict == Some(false) || Instant::now() >= self.deadline {
                 continue;
             }
             let measures = file_form(&c.measures, &self.assessed.cell);
-            self.verified += 1;
-            if let Some(cost) = polish::Judge::judge(&mut self.judge, &measures) {
-                out.push(Start { origin: "proposer", measures, cost });
-                break;
+            if tried.contains(&measures) {
+                continue;
             }
+            self.verified += 1;
+            let mut cost = polish::Judge::judge(&mut self.judge, &measures);
+            tried.push(measures.clone());
+            let mut measures = measures;
+            // The deterministic answer, refused, is grown until it holds.
+            if k == 0 && deterministic.is_some() && cost.is_none() {
+                for growth in GROWTH {
+                    if Instant::now() >= self.deadline {
+                        break;
+                    }
+                    let bigger = polish::grown(&measures, growth, &self.bounds);
+                    self.verified += 1;
+                    if let Some(c) = polish::Judge::judge(&mut self.judge, &bigger) {
+                        (measures, cost) = (bigger, Some(c));
+                        raw_growth = growth;
+                        break;
+                    }
+                }
+            }
+            if let Some(cost) = cost {
+                if found.as_ref().is_none_or(|(_, f)| cheaper_first(&cost, f).is_lt()) {
+                    found = Some((measures, cost));
+                }
+                // The deterministic answer and the best of the rest: no more.
+                if k > 0 || deterministic.is_none() {
+                    break;
+                }
+            }
+        }
+        if let Some((measures, cost)) = found {
+            raw = RawProposal { accepted: true, cost: Some(cost), measures: measures.len(), growth: raw_growth };
+            out.push(Start { origin: "proposer", measures, cost });
         }
         if let Some(cost) = whole.start
             && !out.iter().any(|s| s.measures == whole.measures)
@@ -1099,7 +1211,7 @@ impl Finisher<'_> {
             out.push(Start { origin: "whole_grid_zone", measures: whole.measures.clone(), cost });
         }
         out.sort_by(|a, b| cheaper_first(&a.cost, &b.cost));
-        out
+        (out, raw)
     }
 
     /// Polishes every start, then the best for each alternative's weights; returns
@@ -1112,7 +1224,7 @@ impl Finisher<'_> {
         for (k, start) in starts.iter().enumerate() {
             let share = self.share(runs - k);
             if let Some((measures, cost, refined)) = self.polish_one(start, &weights, start.origin, share) {
-                results.push(Alternative { favours: FAVOURS[0], measures, cost, refined });
+                results.push(Alternative { favours: FAVOURS[0], start: start.origin, measures, cost, refined });
             }
         }
         results.sort_by(|a, b| cheaper_first(&a.cost, &b.cost));
@@ -1122,7 +1234,13 @@ impl Finisher<'_> {
                 let from = Start { origin: favours, measures: best.measures.clone(), cost: best.cost };
                 let w = favouring(&weights, favours);
                 if let Some((measures, cost, refined)) = self.polish_one(&from, &w, favours, share) {
-                    results.push(Alternative { favours, measures, cost: cost.reweighted(&weights), refined });
+                    results.push(Alternative {
+                        favours,
+                        start: favours,
+                        measures,
+                        cost: cost.reweighted(&weights),
+                        refined,
+                    });
                 }
             }
         }
@@ -1198,10 +1316,12 @@ impl Finisher<'_> {
             checks.push((i, check));
             holds
         });
+        let result_cost = found.map(|i| chain[i].1.reweighted(&self.assessed.cell.file.cost).total);
         self.runs.push(PolishRun {
             start: label,
             policy_resolution: policy_stats,
             cell_resolution: p.stats,
+            result_cost,
             walked_back: walked_back + found.map_or(chain.len(), |i| chain.len() - 1 - i),
             refined_holds: found.is_some(),
         });
@@ -1359,6 +1479,7 @@ mod tests {
         let zone = TcpZone { min_m: [0.0, 0.0, ct], max_m: [1.0, 1.0, 2.0], active_s: None, speed_limit_mps: None };
         Alternative {
             favours,
+            start: "proposer",
             measures: vec![Measure::TcpZone(zone)],
             cost: Cost::new(&CostWeights::default(), ct, floor, measures, 0.0),
             refined: RefinedCheck { holds: true, verdicts: Vec::new() },

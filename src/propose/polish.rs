@@ -120,6 +120,41 @@ pub fn polish(
     Polished { measures: current.0, cost: current.1, history, stats }
 }
 
+/// Margin a grown zone gets on every side per unit of growth, m, and its window at
+/// each end, as a share of the cycle: about the controller's position tolerance
+/// (40 mm generic) and a frame interval of a cell's own sampling.
+pub const GROW_M: f64 = 0.05;
+pub const GROW_CYCLE_SHARE: f64 = 0.02;
+
+/// `measures` with every TCP zone grown by `growth` units: each face out by
+/// `growth` × [`GROW_M`] (within the grid and the zone height), its window wider by
+/// `growth` × [`GROW_CYCLE_SHARE`] of the cycle at each end (within the cycle).
+/// Barriers are kept. A proposer's answer that the cell's own resolution refuses
+/// because it is a little too tight (what a policy that imitates polished answers
+/// proposes: the answers lie on the edge of what holds) is grown until it holds,
+/// and polish takes it from there.
+pub fn grown(measures: &[Measure], growth: f64, bounds: &Bounds) -> Vec<Measure> {
+    let d = growth * GROW_M;
+    let dt = growth * GROW_CYCLE_SHARE * (bounds.cycle_s[1] - bounds.cycle_s[0]);
+    let f = &bounds.floor;
+    measures
+        .iter()
+        .map(|m| match m {
+            Measure::TcpZone(z) => Measure::TcpZone(TcpZone {
+                min_m: [(z.min_m[0] - d).max(f.min[0]), (z.min_m[1] - d).max(f.min[1]), (z.min_m[2] - d).max(0.0)],
+                max_m: [
+                    (z.max_m[0] + d).min(f.max[0]),
+                    (z.max_m[1] + d).min(f.max[1]),
+                    (z.max_m[2] + d).min(ZONE_MAX_HEIGHT_M),
+                ],
+                active_s: z.active_s.map(|[a, b]| [(a - dt).max(bounds.cycle_s[0]), (b + dt).min(bounds.cycle_s[1])]),
+                speed_limit_mps: z.speed_limit_mps,
+            }),
+            other => other.clone(),
+        })
+        .collect()
+}
+
 /// Every move of `measures` at `scale`, in the order they are tried: leaving out
 /// first (the largest saving), then per measure the shrinking moves before the rest.
 pub fn moves(measures: &[Measure], scale: f64, bounds: &Bounds) -> Vec<Vec<Measure>> {
@@ -287,6 +322,31 @@ mod tests {
 
     fn zone(min_m: [f64; 3], max_m: [f64; 3], active_s: Option<[f64; 2]>) -> Measure {
         Measure::TcpZone(TcpZone { min_m, max_m, active_s, speed_limit_mps: None })
+    }
+
+    /// Growth by 2 units: 0.1 m out on every face, 0.4 s (2 × 2 % of the 10 s cycle)
+    /// at each end of the window, clamped to the 2 × 2 m grid, the floor and the
+    /// cycle; a zone active all cycle stays so; a fence is kept as it is.
+    #[test]
+    fn a_grown_zone_gains_its_margin_within_the_bounds() {
+        let fence = Measure::PhysicalBarrier(PhysicalBarrier { points: vec![[0.0, 1.0], [1.0, 1.0]] });
+        let set = vec![
+            zone([0.05, 0.8, 0.05], [0.5, 1.95, 2.45], Some([0.2, 6.0])),
+            zone([1.0, 1.0, 1.0], [1.2, 1.2, 1.2], None),
+            fence.clone(),
+        ];
+        let g = grown(&set, 2.0, &bounds());
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12);
+        match (&g[0], &g[1]) {
+            (Measure::TcpZone(a), Measure::TcpZone(b)) => {
+                assert!(close(a.min_m, [0.0, 0.7, 0.0]) && close(a.max_m, [0.6, 2.0, 2.5]), "{a:?}");
+                let w = a.active_s.unwrap();
+                assert!(w[0].abs() < 1e-12 && (w[1] - 6.4).abs() < 1e-12, "{w:?}");
+                assert!(close(b.min_m, [0.9, 0.9, 0.9]) && close(b.max_m, [1.3, 1.3, 1.3]) && b.active_s.is_none());
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(g[2], fence);
     }
 
     /// A judge of a made-up cell: a zone is accepted while it covers the box
