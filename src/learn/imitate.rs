@@ -2,7 +2,8 @@
 //! "Thinking fast and slow with deep learning and tree search", NeurIPS 2017). The
 //! expert is `propose` itself: a policy's proposal and the whole-grid zone, each
 //! polished at the cell's own resolution and verified at finer sampling, the cheaper
-//! kept. What it ends on for a training cell is written as actions
+//! kept — or, beside a generated cell, the planted reference where that is cheaper
+//! and holds. The answer for a training cell is written as actions
 //! ([`EnvSpec::actions_for`]), replayed at the policy resolution to get the states the
 //! network would see, and the network is trained to make those actions likely
 //! (behaviour cloning: the type's cross-entropy and the Gaussian log-density of the
@@ -41,8 +42,9 @@ const INDEX: &str = "demonstrations.json";
 const INDEX_MAX_BYTES: u64 = 64 << 20;
 /// Largest expert policy file read for its digest (what `propose` reads at most).
 const EXPERT_MAX_BYTES: u64 = crate::onnx::runtime::MAX_MODEL_BYTES;
-/// Samples per cloning step, and Adam's rate while cloning: a tenth of the data of a
-/// PPO minibatch and its starting rate, as the demonstrations are few and exact.
+/// Samples per cloning step, and Adam's rate while cloning: at 3e-4 the held-out loss
+/// on 402 cells was still 1.60 after 60 passes; at 1e-3 it reached 0.34 by pass 70
+/// (docs/training.md, "Imitating the expert").
 const MINIBATCH: usize = 64;
 const LEARNING_RATE: f64 = 1e-3;
 /// Every k-th demonstration is held out of cloning, to show whether the network

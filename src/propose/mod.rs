@@ -1182,7 +1182,8 @@ impl Finisher<'_> {
                     if Instant::now() >= self.deadline {
                         break;
                     }
-                    let bigger = polish::grown(&measures, growth, &self.bounds);
+                    // In file form, as every set judged: what is accepted is what is written.
+                    let bigger = polish::Judge::normalize(&self.judge, polish::grown(&measures, growth, &self.bounds));
                     self.verified += 1;
                     if let Some(c) = polish::Judge::judge(&mut self.judge, &bigger) {
                         (measures, cost) = (bigger, Some(c));
