@@ -132,6 +132,8 @@ pub struct AssessedCell {
     pub before: Assessment,
     /// The frame count the cell is assessed at (its file's frames are a minimum).
     pub frames: FrameCount,
+    /// The cell at the frames its file asks for, from which `verify` converges.
+    requested: Cell,
 }
 
 impl AssessedCell {
@@ -146,6 +148,7 @@ impl AssessedCell {
             cell.file.cost = cell.file.cost.with_overrides(text).map_err(|why| InputError::new(path, "cost", why))?;
         }
         let robot = crate::robot::Robot::load(&cell)?;
+        let requested = cell.clone();
         let (cell, (scene, model, before), frames) = converged(&cell, &robot, |cell, scene| {
             let model = RiskModel::new(cell, &scene)?;
             let baseline = Conditions::baseline(cell, &scene);
@@ -153,7 +156,23 @@ impl AssessedCell {
             let verdict = Verdict::of(&Report::new(cell, &scene, &model, &baseline, &before));
             Ok(Assessed { kept: (scene, model, before), verdict })
         })?;
-        Ok(AssessedCell { cell, scene, model, before, frames })
+        Ok(AssessedCell { cell, scene, model, before, frames, requested })
+    }
+
+    /// Whether `riskrl verify` of a file of `measures`, from a fresh process, accepts
+    /// it: the frames converged with the measures from the count the file asks for,
+    /// as `verify` does. That can be a coarser count than the one this cell was
+    /// converged to without measures, at which propose judges, and a coarser count's
+    /// bounds are wider: a set on the edge of what holds can pass here and fail there.
+    pub fn fresh_verify_accepts(&self, measures: &[Measure]) -> bool {
+        let verdict = converged(&self.requested, &self.scene.robot, |cell, scene| {
+            let model = RiskModel::new(cell, &scene)?;
+            let before = assess(&scene, &model, &Conditions::baseline(cell, &scene));
+            let applied = apply_measures(cell, &scene, &model, measures);
+            let report = Report::with_measures(cell, &scene, &model, measures, &applied, &before);
+            Ok(Assessed { kept: report.summary.accepted, verdict: Verdict::of(&report) })
+        });
+        verdict.is_ok_and(|(_, accepted, _)| accepted)
     }
 
     /// The measures' report at the cell's own resolution, as `verify` prints it.
@@ -844,7 +863,16 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     let proposed_s = start.elapsed().as_secs_f64();
     let whole = finisher.whole_grid_zone();
     let (starts, raw) = finisher.starts(deterministic.as_ref(), &ranked, &whole);
-    let results = finisher.polish_all(&starts, options.alternatives.clamp(1, MAX_ALTERNATIVES));
+    let wanted = options.alternatives.clamp(1, MAX_ALTERNATIVES);
+    // Only what a fresh `verify` of the written file accepts (its zones' limits included).
+    let results: Vec<Alternative> = finisher
+        .polish_all(&starts, wanted)
+        .into_iter()
+        .filter(|a| {
+            assessed.fresh_verify_accepts(&crate::measures::with_limits(&a.measures, &assessed.verify(&a.measures).0))
+        })
+        .collect();
+    let results = frontier(results, wanted);
     let polished_s = start.elapsed().as_secs_f64();
     let verified = finisher.verified;
     let runs = std::mem::take(&mut finisher.runs);
@@ -1216,8 +1244,8 @@ impl Finisher<'_> {
     }
 
     /// Polishes every start, then the best for each alternative's weights; returns
-    /// the accepted results that pass the refined check on the cost frontier, cheapest
-    /// (by the user's weights) first, at most `wanted`.
+    /// the accepted results that pass the refined check, cheapest (by the user's
+    /// weights) first, for the caller's frontier of at most `wanted`.
     fn polish_all(&mut self, starts: &[Start], wanted: usize) -> Vec<Alternative> {
         let weights = self.assessed.cell.file.cost;
         let mut results: Vec<Alternative> = Vec::new();
@@ -1245,7 +1273,8 @@ impl Finisher<'_> {
                 }
             }
         }
-        frontier(results, wanted)
+        results.sort_by(|a, b| cheaper_first(&a.cost, &b.cost));
+        results
     }
 
     /// An equal share of the time left among `runs` runs.
