@@ -121,6 +121,8 @@ pub struct Answers {
     pub from_reference: usize,
     /// The expert's wall time, s (0 when every answer was read back).
     pub expert_s: f64,
+    /// The expert policy file's SHA-256.
+    pub expert_sha256: String,
 }
 
 /// A training cell as the expert and the cloning need it.
@@ -220,7 +222,7 @@ pub fn demonstrations(
         references += usize::from(from_reference);
         out.push(answer);
     }
-    Ok(Answers { answers: out, from_reference: references, expert_s })
+    Ok(Answers { answers: out, from_reference: references, expert_s, expert_sha256 })
 }
 
 /// The planted reference beside `c`, when there is one, it costs less than `cost`

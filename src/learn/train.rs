@@ -20,7 +20,7 @@ use super::{EnvShape, file_error as runtime, safe_file_stem};
 use crate::env::{ACTION_TOKEN, ACTION_TYPES, Action, CHANNELS, Env, EnvConfig, EnvSpec, Episode, Observation};
 use crate::error::{Error, InputError};
 use crate::measures::{Measure, validate_measure};
-use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest, sha256_hex};
+use crate::onnx::contract::{TrainedCell, TrainingSummary, cell_digest};
 use crate::onnx::training_set::{CellTraits, TrainingSet};
 use crate::propose::{AssessedCell, file_form, measures_file_text};
 use crate::svg::{CurvePoint, learning_curve};
@@ -372,7 +372,7 @@ impl Trainer {
                 spec: &c.spec,
             })
             .collect();
-        let imitate::Answers { answers, from_reference, expert_s } =
+        let imitate::Answers { answers, from_reference, expert_s, expert_sha256 } =
             imitate::demonstrations(&cells, options, &self.options.out, self.options.progress)?;
         let started = Instant::now();
         let replayed = imitate::replay(&cells, &answers);
@@ -390,10 +390,7 @@ impl Trainer {
             imitate::clone_expert(&mut self.ppo, &replayed, options.epochs, self.options.progress, &mut log)?;
         self.imitation = Some(ImitationRecord {
             expert: shown_path(&options.expert),
-            expert_sha256: sha256_hex(
-                &crate::files::read_capped(&options.expert, "policy file", crate::onnx::runtime::MAX_MODEL_BYTES)
-                    .map_err(|m| runtime("read", &options.expert, m))?,
-            ),
+            expert_sha256,
             polish_moves: options.polish_moves,
             cells: cells.len(),
             accepted: replayed.answers,
