@@ -17,7 +17,6 @@ use serde::Serialize;
 
 use crate::cell::{BudgetSpec, Cell};
 use crate::error::Error;
-use crate::report::Report;
 use crate::robot::Robot;
 use crate::scene::Scene;
 
@@ -41,21 +40,6 @@ pub struct Verdict {
 /// How much the worst excess may still change between a count and its finer count
 /// for the bounds to count as tight there.
 pub const TIGHT_SHARE: f64 = 0.02;
-
-impl Verdict {
-    pub fn of(report: &Report) -> Verdict {
-        let acceptable = report.summary.acceptable_level;
-        let unacceptable = report.hazards.iter().filter(|h| h.risk > acceptable);
-        Verdict {
-            accepted: report.summary.accepted,
-            max_risk: report.summary.max_risk,
-            unacceptable: unacceptable.clone().map(|h| h.id.clone()).collect(),
-            worst_excess: unacceptable
-                .filter_map(|h| h.permissible_mps.map(|p| h.speed_mps / p))
-                .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r)))),
-        }
-    }
-}
 
 impl PartialEq for Verdict {
     /// The same verdict, maximum risk and unacceptable hazards, and the worst excess

@@ -8,109 +8,11 @@
 //! of the floor not covered by components worth 1 % of cycle time, a measure worth 1 % of cycle time, and
 //! the zones' volume × time only a tie-breaker between zones of equal effect.
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
+use crate::cell::CostWeights;
 use crate::risk::Assessment;
 use crate::scene::Scene;
-
-/// Weights of the cost's parts (cell file `cost:`; `--cost` on the command line).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct CostWeights {
-    /// Per unit of relative cycle-time increase (1 = +100 %).
-    #[serde(default = "d_one")]
-    pub cycle_time: f64,
-    /// Per unit of the share of the floor not covered by components lost (1 = all of it).
-    #[serde(default = "d_one")]
-    pub floor: f64,
-    /// Per measure.
-    #[serde(default = "d_measure")]
-    pub measure: f64,
-    /// Per m³·s of TCP zone volume × active time.
-    #[serde(default = "d_volume_time")]
-    pub zone_volume_time: f64,
-}
-
-fn d_one() -> f64 {
-    1.0
-}
-fn d_measure() -> f64 {
-    0.01
-}
-fn d_volume_time() -> f64 {
-    1e-4
-}
-
-impl Default for CostWeights {
-    fn default() -> Self {
-        CostWeights { cycle_time: d_one(), floor: d_one(), measure: d_measure(), zone_volume_time: d_volume_time() }
-    }
-}
-
-/// The largest weight accepted: a million times the cycle time's default already
-/// makes the other parts vanish; more is a typo.
-pub const MAX_WEIGHT: f64 = 1e6;
-
-impl CostWeights {
-    /// The weights with their cell-file keys, in the order they are written.
-    pub fn named(&self) -> [(&'static str, f64); 4] {
-        [
-            ("cycle_time", self.cycle_time),
-            ("floor", self.floor),
-            ("measure", self.measure),
-            ("zone_volume_time", self.zone_volume_time),
-        ]
-    }
-
-    /// The first weight that is not a finite number in [0, MAX_WEIGHT], with why; all
-    /// zero is refused too (every file would cost the same).
-    pub fn invalid(&self) -> Option<(&'static str, String)> {
-        for (key, w) in self.named() {
-            if !(0.0..=MAX_WEIGHT).contains(&w) {
-                return Some((key, format!("a cost weight lies in [0, {MAX_WEIGHT}], got {}", crate::text::number(w))));
-            }
-        }
-        if self.named().iter().all(|(_, w)| *w == 0.0) {
-            return Some(("cycle_time", "at least one cost weight must be above 0".into()));
-        }
-        None
-    }
-
-    /// These weights with `key=value` pairs (comma-separated, the cell-file keys) set.
-    ///
-    /// # Errors
-    /// An unknown key, a value that is not a number, or weights `invalid` refuses.
-    pub fn with_overrides(mut self, text: &str) -> Result<CostWeights, String> {
-        let mut seen: Vec<&str> = Vec::new();
-        for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let (key, value) =
-                pair.split_once('=').ok_or_else(|| format!("`{pair}` is not KEY=VALUE (e.g. cycle_time=1,floor=2)"))?;
-            let value: f64 =
-                value.trim().parse().map_err(|_| format!("`{}` in `{pair}` is not a number", value.trim()))?;
-            let slot = match key.trim() {
-                "cycle_time" => &mut self.cycle_time,
-                "floor" => &mut self.floor,
-                "measure" => &mut self.measure,
-                "zone_volume_time" => &mut self.zone_volume_time,
-                other => {
-                    return Err(format!(
-                        "unknown cost weight `{other}`; the weights are cycle_time, floor, measure, zone_volume_time"
-                    ));
-                }
-            };
-            // A key given twice would silently take the last value.
-            if seen.contains(&key.trim()) {
-                return Err(format!("`{}` is given twice; give each weight once", key.trim()));
-            }
-            seen.push(key.trim());
-            *slot = value;
-        }
-        match self.invalid() {
-            Some((key, why)) => Err(format!("{key}: {why}")),
-            None => Ok(self),
-        }
-    }
-}
 
 /// What a set of measures costs, part by part, and the weighted total.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

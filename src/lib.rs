@@ -23,6 +23,7 @@
 pub mod access;
 pub mod body;
 pub mod cell;
+pub mod check;
 pub mod contact;
 pub mod controller;
 pub mod convergence;
@@ -57,4 +58,5 @@ pub mod svg;
 pub mod tcp_track;
 pub mod text;
 pub mod trajectory;
+pub mod yaml;
 pub mod zone;

@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
+/// What tables say of skull/forehead and face.
+pub const NO_CONTACT_PERMITTED: &str = "no contact permitted";
+
 /// N/mm (Table A.3) → N/m.
 const N_PER_M_PER_N_PER_MM: f64 = 1000.0;
 /// N/cm² (Table A.2) → N/m² (Pa).
@@ -795,7 +798,7 @@ pub fn render_speed_limits(s: &SpeedLimits, body: &BodyModel) -> String {
                 },
             )
         } else {
-            let none = crate::report::NO_CONTACT_PERMITTED.to_string();
+            let none = NO_CONTACT_PERMITTED.to_string();
             (none.clone(), none, "–".to_string())
         };
         t.add_row(vec![

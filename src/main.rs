@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use riskrl::body::BodyModel;
 use riskrl::cell::Cell;
-use riskrl::convergence::{Assessed, Verdict, converged};
+use riskrl::convergence::{Assessed, converged};
 use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, InputError};
 use riskrl::inspect::{inspect, render_tables};
 use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
@@ -406,7 +406,7 @@ impl ProposerArgs {
             ));
         }
         if let Some(text) = &self.cost {
-            riskrl::cost::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
+            riskrl::cell::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
         }
         let default_budget = if self.search.is_some() { DEFAULT_SEARCH_BUDGET_S } else { DEFAULT_POLICY_BUDGET_S };
         let budget = self.budget.unwrap_or(default_budget);
@@ -560,7 +560,7 @@ fn assess_command(
         check_output_folder(path, "--svg")?;
     }
     if let Some(text) = &extras.cost {
-        riskrl::cost::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
+        riskrl::cell::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
     }
     let mut cell = Cell::load(cell_path)?;
     if let Some(text) = &extras.cost {
@@ -586,7 +586,7 @@ fn assess_command(
             }
             None => (Report::new(cell, &scene, &model, &baseline, &before), None),
         };
-        let verdict = Verdict::of(&report);
+        let verdict = report.verdict();
         Ok(Assessed { kept: (scene, model, before, report, applied), verdict })
     })?;
     report.set_frames(frames);

@@ -15,7 +15,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::cell::{Cell, YamlFile, parse_yaml_strict};
+use crate::cell::Cell;
 use crate::controller::{ControllerProfile, ZoneBounds, ZoneSetting, ZoneShape, inner_faces, monitored_shape};
 use crate::error::InputError;
 use crate::geometry::{FloorPoint, bounding_rect, point_segment_distance};
@@ -24,6 +24,7 @@ use crate::limits::iso13855_min_distance;
 use crate::risk::{Assessment, Conditions, FloorCache, RiskModel, assess_cached, frames_at_or_below};
 use crate::scene::{Scene, SweepScratch};
 use crate::tcp_track::TrackPiece;
+use crate::yaml::{YamlFile, parse_yaml_strict};
 pub use crate::zone::{TcpZone, ZONE_MAX_HEIGHT_M};
 
 /// A fence along a floor polyline.
@@ -90,7 +91,7 @@ pub const MAX_MEASURES: usize = 64;
 
 /// Reads and validates a measures file against its cell.
 pub fn load_measures(path: &Path, cell: &Cell) -> Result<Vec<Measure>, InputError> {
-    let text = crate::cell::read_small_file(path, "measures file")?;
+    let text = crate::yaml::read_small_file(path, "measures file")?;
     let file: MeasuresFile = parse_yaml_strict(&text, path, YamlFile::Measures)?;
     if file.riskrl != crate::cell::SCHEMA_VERSION {
         return Err(InputError::new(
@@ -1004,8 +1005,8 @@ impl Applied {
     }
 
     /// The checks that belong to the measures (docs/risk-model.md §10.5).
-    pub fn checks(&self, min_speed_ratio: f64) -> Vec<crate::risk::Check> {
-        use crate::risk::Check;
+    pub fn checks(&self, min_speed_ratio: f64) -> Vec<crate::check::Check> {
+        use crate::check::Check;
         let bad_curtains: Vec<String> = self
             .curtains
             .iter()

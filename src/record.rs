@@ -468,7 +468,7 @@ fn assumptions(md: &mut String, input: &RecordInput) {
         "- The robot's {} (`safety_controller`; the preset's figures and their sources: riskrl's docs/risk-model.md §10.4). Every TCP zone is judged by it.",
         cell_text(&cell.controller.describe())
     );
-    let comments = crate::cell::read_small_file(&cell.path, "cell file")
+    let comments = crate::yaml::read_small_file(&cell.path, "cell file")
         .map(|text| StoppingComments::of(&text))
         .unwrap_or_default();
     let stated = |key: &Option<String>, comments: &[String], what: &str| match (key, comments.is_empty()) {

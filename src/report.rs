@@ -6,11 +6,13 @@ use serde::Serialize;
 
 use crate::body::BodyRegion;
 use crate::cell::{BiomechanicalLimits, Cell};
+use crate::check::Check;
+use crate::convergence::Verdict;
 use crate::cost::Cost;
 use crate::grids::BitGrid;
-use crate::limits::ContactType;
+use crate::limits::{ContactType, NO_CONTACT_PERMITTED};
 use crate::measures::{Applied, Measure, MeasureEntry, ZoneStatus};
-use crate::risk::{Assessment, Check, Conditions, RiskModel};
+use crate::risk::{Assessment, Conditions, RiskModel};
 use crate::scene::Scene;
 use crate::text::{count, fixed, signed};
 
@@ -371,9 +373,6 @@ pub fn permissible_text(p: Option<f64>) -> String {
     p.map(|v| format!("{v:.3}")).unwrap_or_else(|| NO_CONTACT_PERMITTED.into())
 }
 
-/// What tables say of skull/forehead and face.
-pub const NO_CONTACT_PERMITTED: &str = "no contact permitted";
-
 /// Most decimals [`speed_against_limit`] shows.
 const MAX_SPEED_DECIMALS: usize = 6;
 
@@ -593,6 +592,23 @@ const COST_WEIGHTS_DOC: &str = "weights: cell file `cost:`, docs/proposing.md";
 /// Row names of the summary table.
 const SUMMARY_ROWS: [&str; 6] =
     ["highest risk level", "hazards", "accessible floor", "cycle time", "TCP zone volume × time", "verdict"];
+
+impl Report {
+    /// What must not change when the frames double (`convergence`).
+    pub fn verdict(&self) -> Verdict {
+        let report = self;
+        let acceptable = report.summary.acceptable_level;
+        let unacceptable = report.hazards.iter().filter(|h| h.risk > acceptable);
+        Verdict {
+            accepted: report.summary.accepted,
+            max_risk: report.summary.max_risk,
+            unacceptable: unacceptable.clone().map(|h| h.id.clone()).collect(),
+            worst_excess: unacceptable
+                .filter_map(|h| h.permissible_mps.map(|p| h.speed_mps / p))
+                .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r)))),
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {

@@ -6,16 +6,11 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
+use crate::cell::MAX_LINK_EXTENT_M;
 use crate::cell::{BudgetSpec, Cell, GeometryKind};
 use crate::error::{InputError, did_you_mean};
 use crate::files::{XmlStep, clip, line_of, walk_xml};
 use crate::mesh::{MeshCache, TriMesh, tessellate_box, tessellate_cylinder, tessellate_sphere};
-
-/// Every point of a link's geometry lies within this distance of the link's frame.
-/// The longest links of industrial arms are about 1.5 m; a bigger number is a unit
-/// mistake (a mesh in millimetres) or a crafted file whose surface sampling would run
-/// for minutes.
-pub const MAX_LINK_EXTENT_M: f64 = 10.0;
 
 /// A joint's origin lies within this distance of its parent link's frame, for the
 /// same reasons as [`MAX_LINK_EXTENT_M`].

@@ -194,7 +194,7 @@ fn a_hazard_run_split_in_two_is_the_same_verdict_and_a_new_unacceptable_hazard_i
     let assessed = riskrl::propose::AssessedCell::load(&cell).unwrap();
     let report = assessed.verify(&[]).1;
     let acceptable = report.summary.acceptable_level;
-    let verdict = riskrl::convergence::Verdict::of;
+    let verdict = riskrl::report::Report::verdict;
     let first =
         report.hazards.iter().position(|h| h.risk > acceptable).expect("the bare cell has an unacceptable hazard");
     let mut split = report.clone();

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use riskrl::cost::{Cost, CostWeights};
+use riskrl::cell::CostWeights;
+use riskrl::cost::Cost;
 use riskrl::env::{EnvConfig, EnvSpec, Figures, reward};
 use riskrl::propose::cem::CemConfig;
 use riskrl::propose::{ProposeOptions, Proposer, propose};

@@ -66,7 +66,7 @@ impl Built {
 
 /// The verdict of the cell without measures, assessed as `before`.
 pub(super) fn verdict(cell: &Cell, scene: &Scene, model: &RiskModel, before: &Assessment) -> Verdict {
-    Verdict::of(&Report::new(cell, scene, model, &Conditions::baseline(cell, scene), before))
+    Report::new(cell, scene, model, &Conditions::baseline(cell, scene), before).verdict()
 }
 
 /// `verdicts` all equal the first (the cell's own frames against twice and four times).

@@ -129,7 +129,7 @@ pub fn audit(model: &ModelProto, metadata: &PolicyMetadata) -> Result<GraphFigur
         return Err(whole(format!("the graph has {} nodes, over the {MAX_NODES} a policy may have", graph.node.len())));
     }
     let mut values: HashMap<&str, Value> = HashMap::new();
-    let signature = super::runtime::signature(metadata);
+    let signature = super::contract::signature(metadata);
     let (inputs, outputs) = signature.split_at(4);
     for &(name, ref dims) in inputs {
         declared(&graph.input, "input", name, dims).map_err(whole)?;
@@ -217,7 +217,7 @@ fn declared(list: &[ValueInfoProto], side: &str, name: &str, dims: &[Option<usiz
         .into_iter()
         .flatten()
         .collect();
-    super::runtime::check_declared(side, name, &shape, dims)
+    super::contract::check_declared(side, name, &shape, dims)
 }
 
 /// Values of a shape, checked for overflow.

@@ -31,7 +31,7 @@ use prost::Message;
 
 use super::contract::{
     INPUT_ACTIONS, INPUT_GRIDS, INPUT_MASK, INPUT_TCP, OUTPUT_PARAM_LOG_STD, OUTPUT_PARAM_MEAN, OUTPUT_TYPE_LOGITS,
-    OUTPUT_VALUE, PolicyMetadata,
+    OUTPUT_VALUE, PolicyMetadata, check_declared, signature,
 };
 use super::proto::ModelProto;
 use crate::env::{TCP_ROW_BASE, TCP_ROW_PER_ZONE};
@@ -289,22 +289,6 @@ impl Policy {
     }
 }
 
-/// The shape of each input and output the metadata promise, in the order inputs
-/// (grids, tcp, actions, mask) then outputs, the batch dimension as `None`.
-pub(super) fn signature(m: &PolicyMetadata) -> [(&'static str, Vec<Option<usize>>); 8] {
-    let (t, h, w, k, p) = (m.env.frames, m.env.rows, m.env.cols, m.action_types.len(), m.params);
-    [
-        (INPUT_GRIDS, vec![None, Some(t), Some(m.channels.len()), Some(h), Some(w)]),
-        (INPUT_TCP, vec![None, Some(t), Some(m.tcp_width)]),
-        (INPUT_ACTIONS, vec![None, Some(m.max_actions), Some(m.action_token)]),
-        (INPUT_MASK, vec![None, Some(k)]),
-        (OUTPUT_TYPE_LOGITS, vec![None, Some(k)]),
-        (OUTPUT_PARAM_MEAN, vec![None, Some(k), Some(p)]),
-        (OUTPUT_PARAM_LOG_STD, vec![Some(k), Some(p)]),
-        (OUTPUT_VALUE, vec![None]),
-    ]
-}
-
 /// Refuses an input or output of another element type or fixed size than `dims`
 /// (`None`: the batch, any size).
 fn check_outlet(side: &str, name: &str, dtype: &ValueType, dims: &[Option<usize>]) -> Result<(), String> {
@@ -315,22 +299,6 @@ fn check_outlet(side: &str, name: &str, dtype: &ValueType, dims: &[Option<usize>
         return Err(format!("{side} `{name}` holds {ty}, not 32-bit floats"));
     }
     check_declared(side, name, shape, dims)
-}
-
-/// Refuses a declared shape (−1 for a symbolic dimension) that does not fit `dims`
-/// (`None`: the batch, any size).
-pub(super) fn check_declared(side: &str, name: &str, shape: &[i64], dims: &[Option<usize>]) -> Result<(), String> {
-    let shown = |d: &[i64]| {
-        d.iter().map(|v| if *v < 0 { "?".to_string() } else { v.to_string() }).collect::<Vec<_>>().join(" × ")
-    };
-    let expected: Vec<i64> = dims.iter().map(|d| d.map_or(-1, |v| v as i64)).collect();
-    // A symbolic dimension (-1) in the file fits any size; a fixed one must be ours.
-    let fits = shape.len() == dims.len()
-        && shape.iter().zip(dims).all(|(got, want)| *got < 0 || want.is_none_or(|w| *got == w as i64));
-    if !fits {
-        return Err(format!("{side} `{name}` is declared {}, its metadata say {}", shown(shape), shown(&expected)));
-    }
-    Ok(())
 }
 
 /// The riskrl metadata of a policy file's bytes, once its graph passed the audit

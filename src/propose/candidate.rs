@@ -92,7 +92,7 @@ pub fn rank(mut candidates: Vec<Candidate>) -> Vec<Candidate> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cost::CostWeights;
+    use crate::cell::CostWeights;
     use crate::measures::PhysicalBarrier;
 
     fn candidate(fence_x: f64, episode_return: f64, success: bool, cycle_time_increase: f64) -> Candidate {

@@ -34,8 +34,10 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 use crate::cell::Cell;
-use crate::convergence::{Assessed, FrameCount, Verdict, converged};
-use crate::cost::{Cost, CostWeights};
+use crate::cell::CostWeights;
+use crate::check::Check;
+use crate::convergence::{Assessed, FrameCount, converged};
+use crate::cost::Cost;
 use crate::env::{Action, EnvConfig, EnvSpec};
 use crate::error::{Error, InputError};
 use crate::measures::{Applied, DetectionBarrier, Measure, MeasureEntry, PhysicalBarrier, TcpZone};
@@ -46,7 +48,7 @@ use crate::onnx::training_set::CellTraits;
 use crate::reasons::{MeasureReason, reasons};
 use crate::refine::{RefinedCheck, Refiner};
 use crate::report::{HazardEntry, Report, Summary};
-use crate::risk::{Assessment, Check, Conditions, RiskModel, assess};
+use crate::risk::{Assessment, Conditions, RiskModel, assess};
 use crate::scene::Scene;
 use candidate::{Candidate, cheaper_first};
 use cem::{CemConfig, SearchStats};
@@ -153,7 +155,7 @@ impl AssessedCell {
             let model = RiskModel::new(cell, &scene)?;
             let baseline = Conditions::baseline(cell, &scene);
             let before = assess(&scene, &model, &baseline);
-            let verdict = Verdict::of(&Report::new(cell, &scene, &model, &baseline, &before));
+            let verdict = Report::new(cell, &scene, &model, &baseline, &before).verdict();
             Ok(Assessed { kept: (scene, model, before), verdict })
         })?;
         Ok(AssessedCell { cell, scene, model, before, frames, requested })
@@ -170,7 +172,7 @@ impl AssessedCell {
             let before = assess(&scene, &model, &Conditions::baseline(cell, &scene));
             let applied = apply_measures(cell, &scene, &model, measures);
             let report = Report::with_measures(cell, &scene, &model, measures, &applied, &before);
-            Ok(Assessed { kept: report.summary.accepted, verdict: Verdict::of(&report) })
+            Ok(Assessed { kept: report.summary.accepted, verdict: report.verdict() })
         });
         verdict.is_ok_and(|(_, accepted, _)| accepted)
     }

@@ -309,7 +309,7 @@ fn polyline_moves(points: &[FloorPoint], scale: f64, bounds: &Bounds) -> Vec<Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cost::CostWeights;
+    use crate::cell::CostWeights;
 
     fn bounds() -> Bounds {
         Bounds {
