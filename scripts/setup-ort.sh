@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Puts ONNX Runtime 1.31.1 (the library `riskrl propose --model` loads at run time,
-# src/onnx/runtime.rs) where riskrl looks for it first:
+# crates/riskrl-advise/src/onnx/runtime.rs) where riskrl looks for it first:
 #   ${XDG_CACHE_HOME:-~/.cache}/riskrl/onnxruntime/libonnxruntime.so.1.31.1
 # It comes from PyPI's onnxruntime wheel (pip download, about 24 MB, no virtual
 # environment): the wheel's shared library does not depend on the Python version.

@@ -14,6 +14,7 @@ use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, Input
 use riskrl::inspect::{inspect, render_tables};
 use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
 use riskrl::measures::{apply_measures, load_measures};
+use riskrl::output::{check_output_path, usage_error, write_output};
 use riskrl::record::{Provenance, RecordInput};
 use riskrl::report::{Report, render_table};
 use riskrl::risk::{Conditions, RiskModel, assess};
@@ -87,8 +88,8 @@ enum Command {
         refine: bool,
         /// Cost weights over the cell file's `cost:`, e.g. `floor=2,measure=0.05`
         /// (keys cycle_time, floor, measure, zone_volume_time).
-        #[arg(long, value_name = "KEY=VALUE,...")]
-        cost: Option<String>,
+        #[arg(long, value_name = "KEY=VALUE,...", value_parser = riskrl::cell::CostOverrides::parse)]
+        cost: Option<riskrl::cell::CostOverrides>,
         /// Report format: `table` for people, `json` for programs, `md` for a design checklist.
         #[arg(long, value_enum, default_value_t = Format::Table)]
         format: Format,
@@ -152,19 +153,19 @@ enum Command {
         /// A cell file whose robot to use (masses, payload, contact area, body overrides).
         cell: Option<PathBuf>,
         /// Total mass of the moving robot parts M, kg.
-        #[arg(long, value_name = "KG", conflicts_with = "cell", requires = "payload")]
+        #[arg(long, allow_negative_numbers = true, value_name = "KG", conflicts_with = "cell", requires = "payload")]
         moving_mass: Option<f64>,
         /// Effective payload m_L (tool, gripper and part), kg.
-        #[arg(long, value_name = "KG", requires = "moving_mass")]
+        #[arg(long, allow_negative_numbers = true, value_name = "KG", requires = "moving_mass")]
         payload: Option<f64>,
         /// Smallest robot contact area for the pressure limit, m² (default 1 cm²).
-        #[arg(long, value_name = "M2", conflicts_with = "cell")]
+        #[arg(long, allow_negative_numbers = true, value_name = "M2", conflicts_with = "cell")]
         contact_area: Option<f64>,
         /// Overall stopping time T of the machine and the protective device, s.
-        #[arg(long, value_name = "S", requires = "resolution", conflicts_with_all = ["cell", "moving_mass"])]
+        #[arg(long, allow_negative_numbers = true, value_name = "S", requires = "resolution", conflicts_with_all = ["cell", "moving_mass"])]
         stop_time: Option<f64>,
         /// Detection capability (resolution) d of the light curtain, m.
-        #[arg(long, value_name = "M", requires = "stop_time")]
+        #[arg(long, allow_negative_numbers = true, value_name = "M", requires = "stop_time")]
         resolution: Option<f64>,
         /// Edition of ISO 13855 (2024 is refused until its tables are verified).
         #[arg(long, default_value = "2010", value_name = "YEAR")]
@@ -188,10 +189,10 @@ enum Command {
     #[command(after_help = EXIT_CODES_HELP)]
     Generate {
         /// Seed of the random draws (any whole number from 0 to 2^64 - 1).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seed: u64,
         /// How many cells to write (1 to 10 000).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         count: usize,
         /// The folder to write into.
         #[arg(long, value_name = "DIR")]
@@ -256,13 +257,13 @@ struct TrainArgs {
     #[arg(required = true)]
     cells: Vec<PathBuf>,
     /// Total environment steps (a resumed run counts on from its checkpoint).
-    #[arg(long, value_name = "N", default_value_t = 1_000_000)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 1_000_000)]
     steps: u64,
     /// Environments stepped together (each episode on a cell drawn from CELL...).
-    #[arg(long, value_name = "E", default_value_t = 32)]
+    #[arg(long, allow_negative_numbers = true, value_name = "E", default_value_t = 32)]
     envs: usize,
     /// Seed of initialisation, sampling and minibatches.
-    #[arg(long, value_name = "S", default_value_t = 0)]
+    #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 0)]
     seed: u64,
     /// Where the network runs.
     #[arg(long, value_enum, default_value_t = TrainDevice::Cpu)]
@@ -274,19 +275,19 @@ struct TrainArgs {
     #[arg(long)]
     resume: bool,
     /// Frames of the policy's view of the cycle.
-    #[arg(long, value_name = "N", default_value_t = 8)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 8)]
     frames: usize,
     /// Cells per side of the policy's floor grid.
-    #[arg(long, value_name = "N", default_value_t = 32)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 32)]
     grid: usize,
     /// Updates between deterministic evaluations and checkpoints.
-    #[arg(long, value_name = "N", default_value_t = 10)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 10)]
     eval_every: u64,
     /// PPO passes over each rollout (a resumed run keeps its own).
-    #[arg(long, value_name = "N", default_value_t = 2)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 2)]
     epochs: usize,
     /// Minibatches each pass is split into (a resumed run keeps its own).
-    #[arg(long, value_name = "N", default_value_t = 8)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 8)]
     minibatches: usize,
     /// The first layers that read each frame's grids (a resumed run keeps its own):
     /// 8 × 8 patches into 32 channels, the same into 16 (narrow), or three strided
@@ -294,7 +295,7 @@ struct TrainArgs {
     #[arg(long, value_enum, default_value_t = TrainEncoder::Narrow)]
     encoder: TrainEncoder,
     /// Transformer encoder layers (a resumed run keeps its own).
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 1)]
     layers: usize,
     /// Before PPO, clone an expert: `riskrl propose` with this policy (its proposal
     /// and the whole-grid zone, each polished) on every training cell; the network
@@ -303,13 +304,13 @@ struct TrainArgs {
     #[arg(long, value_name = "POLICY.onnx")]
     imitate: Option<PathBuf>,
     /// Sets each of the expert's polish runs judges at most.
-    #[arg(long, value_name = "N", default_value_t = 1000, requires = "imitate")]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 1000, requires = "imitate")]
     expert_moves: usize,
     /// The expert's time per cell, s.
-    #[arg(long, value_name = "S", default_value_t = 60.0, requires = "imitate")]
+    #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 60.0, requires = "imitate")]
     expert_budget: f64,
     /// Passes of cloning over the expert's answers.
-    #[arg(long, value_name = "N", default_value_t = 60, requires = "imitate")]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 60, requires = "imitate")]
     imitation_epochs: usize,
 }
 
@@ -336,7 +337,7 @@ struct ProposerArgs {
     #[arg(long, value_name = "FILE")]
     model: Option<PathBuf>,
     /// Sampled rollouts of the policy beside its deterministic one [default: 16].
-    #[arg(long, value_name = "K")]
+    #[arg(long, allow_negative_numbers = true, value_name = "K")]
     samples: Option<usize>,
     /// Propose by search instead of a trained model: `cem`, the cross-entropy method.
     #[arg(long, value_enum, value_name = "METHOD")]
@@ -347,7 +348,7 @@ struct ProposerArgs {
     budget: Option<f64>,
     /// Report up to N accepted proposals on the cost frontier (least cost, most floor,
     /// least cycle time, fewest measures).
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_name = "N", default_value_t = 1)]
     alternatives: usize,
     /// The engineer's own measures file, costed beside the proposal [default:
     /// measures.yaml beside the cell file, when there is one].
@@ -355,15 +356,15 @@ struct ProposerArgs {
     against: Option<PathBuf>,
     /// Cost weights over the cell file's `cost:`, e.g. `floor=2,measure=0.05` (keys
     /// cycle_time, floor, measure, zone_volume_time).
-    #[arg(long, value_name = "KEY=VALUE,...")]
-    cost: Option<String>,
+    #[arg(long, value_name = "KEY=VALUE,...", value_parser = riskrl::cell::CostOverrides::parse)]
+    cost: Option<riskrl::cell::CostOverrides>,
     /// Most sets of measures each polish run tries, at each resolution: with a budget
     /// that does not run out first, the same proposal on every machine [default: 5000].
-    #[arg(long, value_name = "N")]
+    #[arg(long, allow_negative_numbers = true, value_name = "N")]
     polish_moves: Option<usize>,
     /// Seed of the search or of the policy's sampled rollouts: the same seed gives the
     /// same proposal (for the search: for the same iterations).
-    #[arg(long, value_name = "S", default_value_t = 0)]
+    #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 0)]
     seed: u64,
 }
 
@@ -404,9 +405,6 @@ impl ProposerArgs {
                 "--alternatives",
                 format!("asks for 1 to {MAX_ALTERNATIVES} proposals; got {}", self.alternatives),
             ));
-        }
-        if let Some(text) = &self.cost {
-            riskrl::cell::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
         }
         let default_budget = if self.search.is_some() { DEFAULT_SEARCH_BUDGET_S } else { DEFAULT_POLICY_BUDGET_S };
         let budget = self.budget.unwrap_or(default_budget);
@@ -534,7 +532,7 @@ struct VerifyExtras {
     /// Run the refined check.
     refine: bool,
     /// `--cost` weights.
-    cost: Option<String>,
+    cost: Option<riskrl::cell::CostOverrides>,
 }
 
 /// The JSON of `verify`: the report, the reason for each measure and the refined check.
@@ -557,15 +555,13 @@ fn assess_command(
 ) -> Result<i32, Error> {
     // A folder typo in the output path is found before minutes of assessment.
     if let Some(path) = svg {
-        check_output_folder(path, "--svg")?;
-    }
-    if let Some(text) = &extras.cost {
-        riskrl::cell::CostWeights::default().with_overrides(text).map_err(|why| usage_error("--cost", why))?;
+        check_output_path(path, "--svg")?;
     }
     let mut cell = Cell::load(cell_path)?;
-    if let Some(text) = &extras.cost {
-        cell.file.cost = cell.file.cost.with_overrides(text).map_err(|why| InputError::new(cell_path, "cost", why))?;
+    if let Some(overrides) = &extras.cost {
+        cell.override_cost(overrides)?;
     }
+    warn_of_the_file(&cell);
     let measures = match measures_file {
         Some(m) => Some(load_measures(m, &cell)?),
         None => None,
@@ -646,16 +642,17 @@ fn propose_command(
 ) -> Result<i32, Error> {
     let options = proposer.options()?;
     if let Some(path) = out {
-        check_output_folder(path, "--out")?;
+        check_output_path(path, "--out")?;
         if path.canonicalize().ok().is_some_and(|p| cell.canonicalize().ok() == Some(p)) {
             return Err(usage_error("--out", "is the cell file itself; name a new measures file".into()));
         }
     }
     if let Some(path) = svg {
-        check_output_folder(path, "--svg")?;
+        check_output_path(path, "--svg")?;
     }
     let p = riskrl::propose::propose(cell, &options)?;
     let a = &p.assessed;
+    warn_of_the_file(&a.cell);
     let mut proposer_lines = p.proposer_lines();
     proposer_lines.extend(p.polish_lines());
     proposer_lines.extend(p.alternative_lines());
@@ -703,6 +700,14 @@ fn propose_command(
     }
     print!("{text}");
     Ok(if p.accepted() { EXIT_OK } else { EXIT_UNACCEPTABLE })
+}
+
+/// What the user should know of the cell file itself (keys an earlier riskrl read that
+/// this one ignores), on stderr as well as in the report's notes.
+fn warn_of_the_file(cell: &Cell) {
+    for w in &cell.warnings {
+        eprintln!("riskrl: warning: {}: {w}", shown_path(&cell.path));
+    }
 }
 
 /// `train`: PPO; the evaluations of the last update are printed at the end.
@@ -859,7 +864,7 @@ impl EvalReportArgs {
     /// A folder typo in the SVG path is found before the work.
     fn check(&self) -> Result<(), Error> {
         match &self.svg {
-            Some(path) => check_output_folder(path, "--svg"),
+            Some(path) => check_output_path(path, "--svg"),
             None => Ok(()),
         }
     }
@@ -880,13 +885,6 @@ fn print_eval(report: &riskrl::eval::EvalReport, title: &str, args: &EvalReportA
     }
     print!("{text}");
     Ok(if report.summary.accepted == report.summary.cells { EXIT_OK } else { EXIT_UNACCEPTABLE })
-}
-
-/// Writes an output file; a failure is the option's usage error.
-fn write_output(path: &Path, option: &str, text: &str) -> Result<(), Error> {
-    std::fs::write(path, text).map_err(|e| {
-        usage_error(option, format!("cannot write {}: {}", shown_path(path), riskrl::files::plain_io_error(&e)))
-    })
 }
 
 /// `riskrl limits`: one of the two calculators, chosen by the flags.
@@ -937,24 +935,6 @@ fn limits(
     Ok(EXIT_OK)
 }
 
-/// A mistake on the command line: exit code 2, naming the option.
-fn usage_error(option: &str, message: String) -> Error {
-    Error::Input(InputError::new(Path::new("command line"), option, message))
-}
-
-/// Refuses an output path whose folder does not exist (or is not a folder).
-fn check_output_folder(path: &Path, option: &str) -> Result<(), Error> {
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if folder.is_dir() {
-        Ok(())
-    } else {
-        Err(usage_error(option, format!("the folder {} does not exist; create it first", shown_path(folder))))
-    }
-}
-
 /// JSON with numbers rounded to 9 significant digits (see `riskrl::text`).
 fn to_json<T: serde::Serialize>(value: &T) -> Result<String, Error> {
     to_json_pretty(value).map_err(|e| Error::Runtime(format!("cannot write JSON: {e}")))
@@ -963,11 +943,19 @@ fn to_json<T: serde::Serialize>(value: &T) -> Result<String, Error> {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        Err(e) => {
-            // --help and --version are not errors.
-            let code = if e.use_stderr() { EXIT_INVALID_INPUT } else { EXIT_OK };
+        // --help and --version are not errors.
+        Err(e) if !e.use_stderr() => {
             let _ = e.print();
-            return ExitCode::from(code as u8);
+            return ExitCode::from(EXIT_OK as u8);
+        }
+        // A refusal is one line, as every other: clap's message up to its usage lines
+        // (the option or argument is named there), joined.
+        Err(e) => {
+            let text = e.render().to_string();
+            let said: Vec<&str> =
+                text.lines().map(str::trim).take_while(|l| !l.is_empty() && !l.starts_with("Usage:")).collect();
+            eprintln!("riskrl: command line: {} (see --help)", said.join(" ").trim_start_matches("error: "));
+            return ExitCode::from(EXIT_INVALID_INPUT as u8);
         }
     };
     match run(cli) {

@@ -389,7 +389,7 @@ fn resident_bytes() -> u64 {
 
 /// The memory one environment keeps once its caches of frame results, floor states
 /// and stopping footprints have filled (1000 random steps), for `train`'s memory
-/// budget (ENV_BASE_BYTES and ENV_BYTES_PER_CELL in src/learn/train.rs). Run one
+/// budget (ENV_BASE_BYTES and ENV_BYTES_PER_CELL in crates/riskrl-train/src/train.rs). Run one
 /// resolution per process: freed memory is reused and would hide the next one's.
 /// `RISKRL_GRID=64 cargo test --release --test env -- --ignored --nocapture environment_memory`
 #[test]
