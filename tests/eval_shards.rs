@@ -12,6 +12,8 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::Duration;
 
+use serde_json::json;
+
 /// A run over the test folder's three cells, with room for a shared 2-core machine.
 const RUN_LIMIT: Duration = Duration::from_secs(300);
 /// A refusal takes milliseconds; more is a hang.
@@ -274,7 +276,7 @@ fn merge_refuses_what_is_not_one_whole_run() {
     write_json(&huge_run.join("c.yaml.json"), &r);
     let other_format = copies(&dir, "other-format", &all[..2]);
     let mut r = record("c.yaml.json");
-    r["format"] = "riskrl eval result 2".into();
+    r["format"] = "riskrl eval result 3".into();
     write_json(&other_format.join("c.yaml.json"), &r);
     let report = copies(&dir, "report", &all);
     std::fs::write(report.join("report.json"), "{ \"summary\": {}, \"cells\": [] }").unwrap();
@@ -294,7 +296,7 @@ fn merge_refuses_what_is_not_one_whole_run() {
         ("a file cut short", vec![s(&truncated)], vec!["c.yaml.json", "cut short"]),
         ("an index past the cells", vec![s(&inconsistent)], vec!["c.yaml.json", "inconsistent", "index"]),
         ("a run of a trillion cells", vec![s(&huge_run)], vec!["c.yaml.json", "run.cells"]),
-        ("another format", vec![s(&other_format)], vec!["c.yaml.json", "riskrl eval result 1"]),
+        ("another format", vec![s(&other_format)], vec!["c.yaml.json", "`format`", "reads `riskrl eval result 2`"]),
         ("an eval report among the results", vec![s(&report)], vec!["report.json", "not a result file"]),
         ("a huge file", vec![s(&huge)], vec!["big.json", "over the limit"]),
         ("an empty folder", vec![s(&empty)], vec!["empty", "holds no eval results"]),
@@ -313,4 +315,113 @@ fn merge_refuses_what_is_not_one_whole_run() {
     }
     let (code, _, stderr, _) = common::run_bounded(&["eval", "merge"], HANG_LIMIT);
     assert_eq!(code, Some(2), "no folder to merge: {stderr}");
+}
+
+/// Shard 2/3 — the cell `c.yaml` alone — of a folder with the test folder's cell names
+/// but another `c.yaml` (a comment added: the same cell to the assessment, another
+/// file), written into `out-other`.
+fn shard_of_another_folder() -> PathBuf {
+    let dir = folder();
+    let other = dir.parent().unwrap().join("other-cells");
+    for sub in ["a", "b"] {
+        std::fs::create_dir_all(other.join(sub)).unwrap();
+        for f in ["cell.yaml", "reference.measures.yaml"] {
+            std::fs::copy(dir.join(sub).join(f), other.join(sub).join(f)).unwrap();
+        }
+    }
+    let c = std::fs::read_to_string(dir.join("c.yaml")).unwrap();
+    std::fs::write(other.join("c.yaml"), c + "# the same cell, another file\n").unwrap();
+    let out = dir.parent().unwrap().join("out-other");
+    let (code, _, stderr) = riskrl(&args(&["eval", &s(&other), "--shard", "2/3", "--out", &s(&out)], &deterministic()));
+    assert_eq!(code, Some(0), "{stderr}");
+    out
+}
+
+#[test]
+fn merge_refuses_cells_not_of_the_run() {
+    let out = &three_shards().out;
+    let dir = common::scratch_dir("eval-shards-rows");
+    let two = ["a.json", "b.json"];
+    // The result file of `c.yaml`, edited by `edit`, beside the other two cells' files.
+    let edited = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| -> String {
+        let d = copies(&dir, name, &two);
+        let mut r = record("c.yaml.json");
+        edit(&mut r);
+        // JSON holds no infinity nor NaN: a number too large for a double stands in.
+        let text = serde_json::to_string_pretty(&r).unwrap().replace("123456.789", "1e999");
+        std::fs::write(d.join("c.yaml.json"), text).unwrap();
+        s(&d)
+    };
+    let row = |r: &mut serde_json::Value, pairs: &[(&str, serde_json::Value)]| {
+        for (k, v) in pairs {
+            r["result"][*k] = v.clone();
+        }
+    };
+    let other_out = shard_of_another_folder();
+    let foreign = copies(&dir, "another-folder", &two);
+    std::fs::copy(other_out.join("c.yaml.json"), foreign.join("c.yaml.json")).unwrap();
+    let foreign = s(&foreign);
+
+    let cases: Vec<(&str, Vec<String>, Vec<&str>)> = vec![
+        (
+            "an infinite cost",
+            vec![edited("infinite", &|r| row(r, &[("cost", json!(123456.789))]))],
+            vec!["c.yaml.json", "`result.cost`", "number out of range"],
+        ),
+        (
+            "a NaN cost",
+            vec![edited("nan", &|r| row(r, &[("cost", json!("NaN"))]))],
+            vec!["c.yaml.json", "`result.cost`", "invalid type: string \"NaN\""],
+        ),
+        (
+            "a row of another cell",
+            vec![edited("other-cell", &|r| row(r, &[("file", json!("cells/b/cell.yaml"))]))],
+            vec!["c.yaml.json", "inconsistent", "`result.file`"],
+        ),
+        (
+            "a changed cell file digest",
+            vec![edited("cell-digest", &|r| r["cell_sha256"] = json!("0".repeat(64)))],
+            vec!["c.yaml.json", "`cell_sha256`", "run.cells_sha256", "cell `c.yaml` at index 2"],
+        ),
+        (
+            "a robot file with another digest than in the other rows",
+            vec![edited("urdf-digest", &|r| r["inputs"][0]["sha256"] = json!("1".repeat(64)))],
+            vec!["c.yaml.json", "`inputs[0].sha256`", "the URDF", "ur5e.urdf changed between the shards"],
+        ),
+        (
+            "another riskrl build",
+            vec![edited("commit", &|r| r["run"]["riskrl_commit"] = json!("0".repeat(40)))],
+            vec!["c.yaml.json", "`run.riskrl_commit`", "different runs"],
+        ),
+        (
+            "a file of the earlier format",
+            vec![edited("format-1", &|r| r["format"] = json!("riskrl eval result 1"))],
+            vec!["c.yaml.json", "`format`", "written by an earlier riskrl", "rerun the shards"],
+        ),
+        (
+            "a shard of another folder with the same cell names",
+            vec![foreign],
+            vec!["c.yaml.json", "`run.cells_sha256`", "different runs"],
+        ),
+        ("a shard given twice", vec![s(out), s(out)], vec!["a.json", "`index`", "also in"]),
+        (
+            "a shard missing",
+            vec![s(&copies(&dir, "missing", &two))],
+            vec!["missing", "no result for the cell at index 2", "--shard 2/3"],
+        ),
+    ];
+    for (what, inputs, expect) in &cases {
+        let a = args(&["eval", "merge"], inputs);
+        let (code, stdout, stderr, took) = common::run_bounded(&a, HANG_LIMIT);
+        common::assert_refused(what, code, &String::from_utf8_lossy(&stdout), &stderr, expect);
+        assert!(took < HANG_LIMIT, "{what}: {took:?}");
+    }
+    // The unedited files of the run merge, the other folder's shard holds its own row.
+    let (code, _, stderr) = riskrl(&args(&["eval", "merge", &s(out)], &[]));
+    assert!(matches!(code, Some(0 | 1)), "{stderr}");
+    let foreign: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(other_out.join("c.yaml.json")).unwrap()).unwrap();
+    let ours = record("c.yaml.json");
+    assert_ne!(foreign["cell_sha256"], ours["cell_sha256"], "another file");
+    assert_eq!(foreign["inputs"], ours["inputs"], "the same robot");
 }

@@ -57,6 +57,10 @@ fn hostile_eval_input_is_refused_in_one_line_before_the_work() {
     let text = text.replace("../../examples/robots/arm6/arm6.urdf", &s(&robot));
     std::fs::write(shut.join("two/cell.yaml"), text).unwrap();
     std::fs::create_dir_all(folder_reference.join("one/reference.measures.yaml")).unwrap();
+    // Every shard digests every cell file of the folder: one over the size limit is
+    // named by shard 0/2 too, though shard 1/2 would evaluate it.
+    let huge_other = cells(&root, "huge-cell-of-another-shard", &[]);
+    std::fs::write(huge_other.join("zz.yaml"), " ".repeat(5 << 20)).unwrap();
     let cell_file = good.join("one/cell.yaml");
     let out = root.join("out");
     let (good_s, out_s, cell_s) = (s(&good), s(&out), s(&cell_file));
@@ -82,6 +86,11 @@ fn hostile_eval_input_is_refused_in_one_line_before_the_work() {
         ("a shard count past 2^64", shard("1/99999999999999999999"), vec!["--shard", "is not I/N"]),
         ("more shards than a folder holds cells", shard("0/10001"), vec!["--shard", "at most 10000 shards"]),
         ("more shards than this folder's cells", shard("0/2"), vec!["--shard", "use at most 1 shard"]),
+        (
+            "a cell file over the limit in another shard",
+            eval(&s(&huge_other), &["--shard", "0/2", "--out", &out_s]),
+            vec!["zz.yaml", "over the limit"],
+        ),
         ("a shard without --out", eval(&good_s, &["--shard", "0/1"]), vec!["--shard", "--out"]),
         ("--out that is a file", eval(&good_s, &["--out", &cell_s]), vec!["--out", "not a folder"]),
         ("--out that is a device", eval(&good_s, &["--out", "/dev/null"]), vec!["--out", "not a folder"]),

@@ -22,7 +22,7 @@ use crate::error::{Error, InputError};
 use crate::propose::{Proposal, ProposeOptions, Proposer, propose};
 use crate::text::{count, fixed, shown_path, signed};
 use reference::ReferenceResult;
-use shard::{CellRecord, EvalRun, Shard};
+use shard::{CellRecord, EvalRun, FolderDigest, InputDigest, Shard};
 
 /// More cells than this in one folder is a mistake (each costs up to the budget).
 pub const MAX_EVAL_CELLS: usize = 10_000;
@@ -37,8 +37,10 @@ pub struct CellResult {
     pub accepted: bool,
     /// Ids of the checks that fail with the proposed measures.
     pub failing_checks: Vec<String>,
-    /// Residual highest risk level with the measures.
+    /// Residual highest risk level with the measures, the highest level the cell
+    /// accepts (its `risk.acceptable`, 0 to 5), and how many hazards are above it.
     pub max_risk: u8,
+    pub acceptable_level: u8,
     pub unacceptable: usize,
     /// Episode return of the proposal at the policy resolution.
     pub reward: f64,
@@ -168,6 +170,7 @@ impl CellResult {
             accepted,
             failing_checks: p.report.checks.iter().filter(|c| !c.passed).map(|c| c.id.to_string()).collect(),
             max_risk: after.max_risk,
+            acceptable_level: after.acceptable_level,
             unacceptable: after.unacceptable,
             reward: p.proposer.reward(),
             floor_lost: cost.floor_lost,
@@ -340,15 +343,19 @@ pub struct Plan {
     pub shard: Shard,
     /// The shard's cells, in the folder's order.
     pub cells: Vec<CellEntry>,
+    /// The whole folder's cell files as they were read before the first proposal.
+    folder: FolderDigest,
     options: ProposeOptions,
 }
 
 impl Plan {
     /// The run of `options` over shard `shard` of `cells` (the whole folder's, from
     /// [`find_cells`]). Every cell of the shard, its planted reference and the policy
-    /// are read first, so that a broken file is named before any search time is spent.
+    /// are read first, so that a broken file is named before any search time is spent;
+    /// every cell file of the folder is read and digested for the run.
     pub fn new(cells: &[CellEntry], options: &ProposeOptions, shard: Shard) -> Result<Plan, Error> {
         shard.fits(cells.len())?;
+        let folder = FolderDigest::of(cells)?;
         // A policy that cannot read one of the cells is refused before the first proposal.
         let policy = options.policy().map(|config| crate::onnx::runtime::Policy::load(&config.model)).transpose()?;
         let mine: Vec<CellEntry> = cells.iter().filter(|c| shard.holds(c.index)).cloned().collect();
@@ -366,8 +373,8 @@ impl Plan {
             }
             reference::load(&c.path, &cell)?;
         }
-        let run = EvalRun::new(options, policy.as_ref().map(|p| p.sha256.clone()), cells, shard.count);
-        Ok(Plan { run, shard, cells: mine, options: options.clone() })
+        let run = EvalRun::new(options, policy.as_ref().map(|p| p.sha256.clone()), &folder, shard.count);
+        Ok(Plan { run, shard, cells: mine, folder, options: options.clone() })
     }
 
     /// The proposal for one of the shard's cells, its planted reference checked, in
@@ -377,10 +384,49 @@ impl Plan {
         // cells needs the memory of one.
         let options = ProposeOptions { against: crate::propose::engineer_file_beside(&c.path), ..self.options.clone() };
         let p = propose(&c.path, &options)?;
-        let reference =
-            reference::load(&c.path, &p.assessed.cell)?.map(|(file, list)| reference::check(&file, &list, &p));
+        let beside = reference::load(&c.path, &p.assessed.cell)?;
+        let inputs = self.inputs(c, &p, options.against.as_deref(), beside.as_ref().map(|(file, _)| file.as_path()))?;
+        let reference = beside.map(|(file, list)| reference::check(&file, &list, &p));
         let result = CellResult::of(&c.path, &p, reference);
-        CellRecord::new(&self.run, self.shard, c, result).canonical()
+        CellRecord::new(&self.run, self.shard, c, &self.folder, inputs, result).canonical()
+    }
+
+    /// The digests of the files the proposal for `c` read — the cell file, which must
+    /// be as the run found it, then the URDF, its meshes and the trajectory CSV, the
+    /// engineer's file and the planted reference — less the cell file's own.
+    ///
+    /// # Errors
+    /// The cell file changed since the run began, or a file cannot be read again.
+    fn inputs(
+        &self,
+        c: &CellEntry,
+        p: &Proposal,
+        engineer: Option<&Path>,
+        reference: Option<&Path>,
+    ) -> Result<Vec<InputDigest>, InputError> {
+        let read = crate::record::Provenance::of_this_run(&p.assessed.cell, &p.assessed.scene.robot, engineer)?;
+        let mut files = read.files.into_iter();
+        let cell = files.next().filter(|f| f.role == "cell").map(|f| f.sha256).unwrap_or_default();
+        if cell != self.folder.cell(c.index) {
+            return Err(InputError::new(
+                &c.path,
+                "",
+                "changed while the run went on (its SHA-256 is not the one the run began with); rerun the shards of \
+                 the run once the folder stays as it is",
+            ));
+        }
+        let mut inputs: Vec<InputDigest> =
+            files.map(|f| InputDigest { role: f.role.into(), file: shown_path(&f.path), sha256: f.sha256 }).collect();
+        if let Some(file) = reference {
+            let bytes = crate::files::read_capped(file, "measures file", crate::files::MAX_YAML_BYTES)
+                .map_err(|m| InputError::new(file, "", m))?;
+            inputs.push(InputDigest {
+                role: "reference".into(),
+                file: shown_path(file),
+                sha256: crate::onnx::contract::sha256_hex(&bytes),
+            });
+        }
+        Ok(inputs)
     }
 }
 
