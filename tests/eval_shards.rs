@@ -338,7 +338,7 @@ fn shard_of_another_folder() -> PathBuf {
 }
 
 #[test]
-fn merge_refuses_cells_not_of_the_run() {
+fn merge_refuses_rows_that_contradict_themselves_and_cells_not_of_the_run() {
     let out = &three_shards().out;
     let dir = common::scratch_dir("eval-shards-rows");
     let two = ["a.json", "b.json"];
@@ -364,6 +364,43 @@ fn merge_refuses_cells_not_of_the_run() {
 
     let cases: Vec<(&str, Vec<String>, Vec<&str>)> = vec![
         (
+            "accepted with a risk above the acceptable level",
+            vec![edited("risk", &|r| {
+                row(
+                    r,
+                    &[
+                        ("accepted", json!(true)),
+                        ("failing_checks", json!([])),
+                        ("max_risk", json!(5)),
+                        ("acceptable_level", json!(2)),
+                        ("unacceptable", json!(0)),
+                    ],
+                )
+            })],
+            vec!["c.yaml.json", "`result.max_risk`", "is 5, above `acceptable_level` 2", "contradicts itself"],
+        ),
+        (
+            "accepted with a failing check",
+            vec![edited("failing", &|r| {
+                row(
+                    r,
+                    &[
+                        ("accepted", json!(true)),
+                        ("failing_checks", json!(["risks_acceptable"])),
+                        ("max_risk", json!(2)),
+                        ("acceptable_level", json!(2)),
+                        ("unacceptable", json!(0)),
+                    ],
+                )
+            })],
+            vec!["c.yaml.json", "`result.failing_checks`", "holds `risks_acceptable`, yet `accepted` is true"],
+        ),
+        (
+            "a cost of -5",
+            vec![edited("negative", &|r| row(r, &[("cost", json!(-5))]))],
+            vec!["c.yaml.json", "`result.cost`", "is -5, below 0"],
+        ),
+        (
             "an infinite cost",
             vec![edited("infinite", &|r| row(r, &[("cost", json!(123456.789))]))],
             vec!["c.yaml.json", "`result.cost`", "number out of range"],
@@ -372,6 +409,31 @@ fn merge_refuses_cells_not_of_the_run() {
             "a NaN cost",
             vec![edited("nan", &|r| row(r, &[("cost", json!("NaN"))]))],
             vec!["c.yaml.json", "`result.cost`", "invalid type: string \"NaN\""],
+        ),
+        (
+            "the review's row: accepted at risk 5 with a failing check and a cost of -5",
+            vec![edited("review", &|r| {
+                row(
+                    r,
+                    &[
+                        ("accepted", json!(true)),
+                        ("max_risk", json!(5)),
+                        ("failing_checks", json!(["risks_acceptable"])),
+                        ("cost", json!(-5)),
+                    ],
+                )
+            })],
+            vec!["c.yaml.json", "`result.cost`", "contradicts itself"],
+        ),
+        (
+            "a negative whole-grid cost",
+            vec![edited("whole-grid", &|r| r["result"]["whole_grid_zone"]["cost"] = json!(-1))],
+            vec!["c.yaml.json", "`result.whole_grid_zone.cost`", "is -1, below 0"],
+        ),
+        (
+            "a negative raw cost in the ablation",
+            vec![edited("raw", &|r| r["result"]["ablation"]["raw_cost"] = json!(-0.5))],
+            vec!["c.yaml.json", "`result.ablation.raw_cost`", "is -0.5, below 0"],
         ),
         (
             "a row of another cell",

@@ -4,7 +4,8 @@
 //!
 //! Each cell's result goes through the same JSON form whether the run is whole or
 //! split into shards ([`shard`]): the summary is made from the rows as the files hold
-//! them, so `eval merge` of any number of shards gives the very summary of one run.
+//! them, so `eval merge` of any number of shards gives the very summary of one run;
+//! the merge refuses a row that no run could have written ([`CellResult::contradiction`]).
 //! Wall times are kept out of the summary (they are in `timings`), so that a run whose
 //! proposals do not depend on the clock gives the same summary on every machine.
 
@@ -191,6 +192,181 @@ impl CellResult {
             assessments: p.proposer.sequences(),
             ablation: Some(Ablation::of(p)),
         }
+    }
+}
+
+/// The highest risk level of the IEC 62061 scale riskrl uses (levels 0 to 5).
+const HIGHEST_RISK_LEVEL: u8 = 5;
+
+/// How far a figure of a row may lie.
+#[derive(Debug, Clone, Copy)]
+enum Range {
+    /// Any finite number (the reward, an episode return, may be negative).
+    Finite,
+    /// Finite and not below 0 (costs, their parts, ratios of them, seconds); a value
+    /// within [`COST_EPSILON`] under 0 is float noise, not a contradiction.
+    NonNegative,
+    /// A share of the floor: finite, 0 to 1 (within [`COST_EPSILON`]).
+    Share,
+}
+
+impl Range {
+    /// Why `v` is out of this range, or `None`.
+    fn refuses(self, v: f64) -> Option<String> {
+        let shown = crate::text::number(v);
+        if !v.is_finite() {
+            Some(format!("is {shown}, not a finite number"))
+        } else if !matches!(self, Range::Finite) && v < -COST_EPSILON {
+            Some(format!("is {shown}, below 0"))
+        } else if matches!(self, Range::Share) && v > 1.0 + COST_EPSILON {
+            Some(format!("is {shown}, a share above 1 (the whole floor)"))
+        } else {
+            None
+        }
+    }
+}
+
+impl CellResult {
+    /// Every figure of the row with its key and range: the proposal's, each baseline's
+    /// and the ablation's.
+    fn figures(&self) -> Vec<(String, f64, Range)> {
+        use Range::*;
+        let mut out = vec![
+            ("reward".to_string(), self.reward, Finite),
+            ("floor_lost".into(), self.floor_lost, Share),
+            ("cycle_time_increase".into(), self.cycle_time_increase, NonNegative),
+            ("tcp_volume_time".into(), self.tcp_volume_time, NonNegative),
+            ("cost".into(), self.cost, NonNegative),
+            ("wall_s".into(), self.wall_s, NonNegative),
+        ];
+        let mut baseline = |key: &str, b: &BaselineResult| {
+            out.push((format!("{key}.cycle_time_increase"), b.cycle_time_increase, NonNegative));
+            out.push((format!("{key}.floor_lost"), b.floor_lost, Share));
+            out.push((format!("{key}.cost"), b.cost, NonNegative));
+        };
+        baseline("whole_grid_zone", &self.whole_grid_zone);
+        if let Some(e) = &self.engineer {
+            baseline("engineer", e);
+        }
+        if let Some(r) = &self.reference {
+            baseline("reference", &r.figures);
+        }
+        let optional = [
+            ("ratio_to_whole_grid", self.ratio_to_whole_grid),
+            ("cost_ratio_to_whole_grid", self.cost_ratio_to_whole_grid),
+            ("cost_ratio_to_reference", self.cost_ratio_to_reference),
+            ("first_accepted_s", self.first_accepted_s),
+        ];
+        let ablation = self.ablation.as_ref().map_or([None; 3], |a| [a.raw_cost, a.from_proposer, a.from_whole_grid]);
+        let ablation =
+            ["ablation.raw_cost", "ablation.from_proposer", "ablation.from_whole_grid"].into_iter().zip(ablation);
+        for (key, v) in optional.into_iter().chain(ablation) {
+            if let Some(v) = v {
+                out.push((key.to_string(), v, NonNegative));
+            }
+        }
+        out
+    }
+
+    /// Where the row contradicts itself — the key, and why — or `None`. Each rule holds
+    /// of every row `eval` makes, whatever the cell; a row that breaks one was edited
+    /// or damaged, and `eval merge` refuses it:
+    ///
+    /// - every figure is finite; costs, their parts, the ratios, the ablation's costs
+    ///   and the seconds are not below 0; the floor shares lie in 0 to 1 ([`Range`]);
+    /// - `max_risk` and `acceptable_level` are levels of the scale, 0 to 5;
+    /// - an accepted row has no failing check, no risk above its acceptable level and
+    ///   no unacceptable hazard;
+    /// - `unacceptable` is above 0 exactly when `max_risk` is above `acceptable_level`,
+    ///   and exactly when `risks_acceptable` is among the failing checks;
+    /// - a ratio to the whole-grid zone, or `at_whole_grid_cost`, only where the
+    ///   proposal and the zone are both accepted; a ratio to the reference only where
+    ///   the proposal and the reference are both accepted;
+    /// - a reference is accepted exactly when it gives no `not_accepted_because`;
+    /// - the ablation gives `raw_cost` exactly when `raw_accepted`, and a `start` only
+    ///   for an accepted proposal.
+    pub fn contradiction(&self) -> Option<(String, String)> {
+        let said = |key: &str, why: String| Some((key.to_string(), why));
+        for (key, v, range) in self.figures() {
+            if let Some(why) = range.refuses(v) {
+                return Some((key, why));
+            }
+        }
+        let (risk, level) = (self.max_risk, self.acceptable_level);
+        for (key, v) in [("max_risk", risk), ("acceptable_level", level)] {
+            if v > HIGHEST_RISK_LEVEL {
+                return said(key, format!("is {v}; risk levels run from 0 to {HIGHEST_RISK_LEVEL}"));
+            }
+        }
+        let risks_failing = self.failing_checks.iter().any(|c| c == "risks_acceptable");
+        if self.accepted {
+            if let Some(check) = self.failing_checks.first() {
+                return said(
+                    "failing_checks",
+                    format!("holds `{}`, yet `accepted` is true", crate::text::quote(check)),
+                );
+            }
+            if risk > level {
+                return said(
+                    "max_risk",
+                    format!("is {risk}, above `acceptable_level` {level}, yet `accepted` is true"),
+                );
+            }
+            if self.unacceptable > 0 {
+                return said("unacceptable", format!("is {}, yet `accepted` is true", self.unacceptable));
+            }
+        }
+        if (self.unacceptable > 0) != (risk > level) {
+            return said(
+                "unacceptable",
+                format!("is {} with `max_risk` {risk} and `acceptable_level` {level}", self.unacceptable),
+            );
+        }
+        if (self.unacceptable > 0) != risks_failing {
+            return said(
+                "failing_checks",
+                format!(
+                    "{} `risks_acceptable` with {} unacceptable hazards",
+                    if risks_failing { "holds" } else { "lacks" },
+                    self.unacceptable
+                ),
+            );
+        }
+        let both = |other: bool| self.accepted && other;
+        let whole = self.whole_grid_zone.accepted;
+        let reference = self.reference.as_ref().is_some_and(|r| r.figures.accepted);
+        let unpaired = [
+            ("ratio_to_whole_grid", self.ratio_to_whole_grid.is_some() && !both(whole)),
+            ("cost_ratio_to_whole_grid", self.cost_ratio_to_whole_grid.is_some() && !both(whole)),
+            ("at_whole_grid_cost", self.at_whole_grid_cost && !both(whole)),
+            ("cost_ratio_to_reference", self.cost_ratio_to_reference.is_some() && !both(reference)),
+        ];
+        if let Some((key, _)) = unpaired.iter().find(|(_, bad)| *bad) {
+            let of = if key.ends_with("reference") { "reference" } else { "whole-grid zone" };
+            return said(key, format!("is given, yet the proposal and the {of} are not both accepted"));
+        }
+        if let Some(r) = &self.reference
+            && r.figures.accepted == r.not_accepted_because.is_some()
+        {
+            let why = if r.figures.accepted { "says why it is not accepted" } else { "says not why it is not" };
+            return said("reference.accepted", format!("is {}, yet the reference {why}", r.figures.accepted));
+        }
+        if let Some(a) = &self.ablation {
+            if a.raw_cost.is_some() != a.raw_accepted {
+                return said(
+                    "ablation.raw_cost",
+                    format!(
+                        "is {}, yet `raw_accepted` is {}",
+                        if a.raw_cost.is_some() { "given" } else { "null" },
+                        a.raw_accepted
+                    ),
+                );
+            }
+            if a.start.is_some() && !self.accepted {
+                return said("ablation.start", "names the start of a proposal that is not accepted".into());
+            }
+        }
+        None
     }
 }
 
@@ -733,6 +909,96 @@ mod tests {
         assert_eq!(median(vec![]), None);
         assert_eq!(median(vec![3.0, 1.0, 2.0]), Some(2.0));
         assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), Some(2.5));
+    }
+
+    /// An accepted row as `eval` writes one: cheaper than an accepted whole-grid zone
+    /// and an accepted reference, every rule of [`CellResult::contradiction`] kept.
+    fn accepted_row() -> CellResult {
+        let zone =
+            BaselineResult { accepted: true, cycle_time_increase: 0.5, floor_lost: 0.0, measures: 1, cost: 0.51 };
+        CellResult {
+            cell: "c".into(),
+            file: "cells/c/cell.yaml".into(),
+            accepted: true,
+            failing_checks: vec![],
+            max_risk: 2,
+            acceptable_level: 2,
+            unacceptable: 0,
+            reward: -1.5,
+            floor_lost: 0.1,
+            cycle_time_increase: 0.1,
+            measures: 2,
+            tcp_volume_time: 0.3,
+            cost: 0.3,
+            whole_grid_zone: zone,
+            ratio_to_whole_grid: Some(0.2),
+            cost_ratio_to_whole_grid: Some(0.3 / 0.51),
+            at_whole_grid_cost: false,
+            engineer: None,
+            reference: Some(ReferenceResult { file: "r".into(), figures: zone, not_accepted_because: None }),
+            cost_ratio_to_reference: Some(0.3 / 0.51),
+            wall_s: 1.0,
+            first_accepted_s: Some(0.2),
+            assessments: 10,
+            ablation: Some(Ablation {
+                raw_accepted: true,
+                raw_cost: Some(0.4),
+                from_proposer: Some(0.3),
+                from_whole_grid: None,
+                start: Some("proposer".into()),
+            }),
+        }
+    }
+
+    #[test]
+    fn a_row_contradicts_itself_where_eval_could_not_have_written_it() {
+        assert_eq!(accepted_row().contradiction(), None);
+        let mut unaccepted = accepted_row();
+        unaccepted.accepted = false;
+        unaccepted.max_risk = 4;
+        unaccepted.unacceptable = 3;
+        unaccepted.failing_checks = vec!["risks_acceptable".into()];
+        unaccepted.ratio_to_whole_grid = None;
+        unaccepted.cost_ratio_to_whole_grid = None;
+        unaccepted.cost_ratio_to_reference = None;
+        unaccepted.ablation.as_mut().unwrap().start = None;
+        assert_eq!(unaccepted.contradiction(), None, "a row not accepted, consistently");
+        type Edit = fn(&mut CellResult);
+        let edits: Vec<(&str, Edit, &str)> = vec![
+            ("max_risk", |r| r.max_risk = 5, "above `acceptable_level` 2, yet `accepted` is true"),
+            ("failing_checks", |r| r.failing_checks = vec!["mhaa".into()], "holds `mhaa`, yet"),
+            ("unacceptable", |r| r.unacceptable = 1, "is 1, yet `accepted` is true"),
+            ("cost", |r| r.cost = -5.0, "is -5, below 0"),
+            ("cost", |r| r.cost = f64::NAN, "not a finite number"),
+            ("cost", |r| r.cost = f64::INFINITY, "not a finite number"),
+            ("reward", |r| r.reward = f64::NEG_INFINITY, "not a finite number"),
+            ("floor_lost", |r| r.floor_lost = 1.5, "a share above 1"),
+            ("whole_grid_zone.cost", |r| r.whole_grid_zone.cost = -0.1, "below 0"),
+            ("reference.floor_lost", |r| r.reference.as_mut().unwrap().figures.floor_lost = -1.0, "below 0"),
+            ("ablation.raw_cost", |r| r.ablation.as_mut().unwrap().raw_cost = Some(-0.5), "is -0.5, below 0"),
+            ("ablation.raw_cost", |r| r.ablation.as_mut().unwrap().raw_accepted = false, "`raw_accepted` is false"),
+            ("ablation.start", |r| r.ablation.as_mut().unwrap().start = Some("x".into()), ""),
+            ("acceptable_level", |r| r.acceptable_level = 6, "from 0 to 5"),
+            ("ratio_to_whole_grid", |r| r.whole_grid_zone.accepted = false, "not both accepted"),
+            ("cost_ratio_to_reference", |r| r.reference.as_mut().unwrap().figures.accepted = false, "reference"),
+            ("reference.accepted", |r| r.reference.as_mut().unwrap().not_accepted_because = Some("x".into()), ""),
+        ];
+        for (key, edit, why) in edits {
+            // The edits that hold of an accepted row are made to the accepted one;
+            // the `start` edit needs a row that is not accepted.
+            let mut r = if key == "ablation.start" { unaccepted.clone() } else { accepted_row() };
+            edit(&mut r);
+            let (got, message) = r.contradiction().unwrap_or_else(|| panic!("{key}: no contradiction"));
+            assert_eq!(got, key, "{message}");
+            assert!(message.contains(why), "{key}: {message}");
+        }
+        // Not accepted: the levels and the failing risk check must agree.
+        let mut r = unaccepted.clone();
+        r.unacceptable = 0;
+        assert_eq!(r.contradiction().map(|c| c.0).as_deref(), Some("unacceptable"));
+        let mut r = unaccepted;
+        r.failing_checks = vec!["mhaa".into()];
+        assert_eq!(r.contradiction().map(|c| c.0).as_deref(), Some("failing_checks"));
     }
 
     #[test]

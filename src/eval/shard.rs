@@ -13,7 +13,8 @@
 //! file). The merge refuses files of different runs (another option, build or
 //! folder content), a cell whose digest is not the folder's, one file given two
 //! digests by two rows, a cell twice, a cell missing (a shard that did not run or
-//! finish), files of an earlier format and files that are cut short. A result is written under a
+//! finish), rows that contradict themselves ([`CellResult::contradiction`]), files
+//! of an earlier format and files that are cut short. A result is written under a
 //! temporary name and renamed, so that a merge never sees half a file from a shard
 //! still running.
 
@@ -459,7 +460,7 @@ fn names_entry(file: &str, entry: &str) -> bool {
 }
 
 /// One result file, read and checked on its own: its format, its keys, the run's
-/// shape and the cell's place in the folder's digest.
+/// shape, the cell's place in the folder's digest, and its row ([`CellResult::contradiction`]).
 fn read_record(path: &Path) -> Result<CellRecord, InputError> {
     let refuse = |m: String| InputError::new(path, "", m);
     let text = crate::files::read_capped_text(path, "eval result", MAX_RECORD_BYTES).map_err(refuse)?;
@@ -538,6 +539,13 @@ fn read_record(path: &Path) -> Result<CellRecord, InputError> {
             ),
         ));
     }
+    if let Some((key, why)) = record.result.contradiction() {
+        return Err(InputError::new(
+            path,
+            format!("result.{key}"),
+            format!("{why}: the row contradicts itself (edited or damaged); rerun its shard"),
+        ));
+    }
     Ok(record)
 }
 
@@ -545,8 +553,8 @@ fn read_record(path: &Path) -> Result<CellRecord, InputError> {
 /// them) and summarised as one run over the whole folder is.
 ///
 /// # Errors
-/// A file that cannot be read, is cut short or is not a result file of this format;
-/// files of different runs; a cell not in the run's folder; one
+/// A file that cannot be read, is cut short, is not a result file of this format or
+/// contradicts itself; files of different runs; a cell not in the run's folder; one
 /// input file with two digests; a cell twice; a cell missing.
 pub fn merge(inputs: &[PathBuf]) -> Result<EvalReport, Error> {
     let files = record_files(inputs)?;
