@@ -26,12 +26,13 @@
 //! - **riskrl-train** (`learn`, the `train` feature): PPO and imitation with tch and the
 //!   export to ONNX. Nothing on the advisor path imports it.
 //!
-//! The command itself is `main.rs`; [`output`] is how it writes files.
+//! [`commands`] runs each command from the options `main.rs` has parsed and checked;
+//! [`output`] is how they write files.
 
 pub use riskrl_core::{
     access, body, cell, check, contact, controller, convergence, cost, error, files, frame_bounds, geometry, grids,
-    inspect, kinematics, limits, measures, mesh, motion_bounds, reasons, record, refine, report, risk, rng, robot,
-    scene, slowed_program, svg, tcp_track, text, trajectory, yaml, zone,
+    inspect, kinematics, limits, loaded, measures, mesh, motion_bounds, reasons, record, refine, report, risk, rng,
+    robot, scene, slowed_program, svg, tcp_track, text, trajectory, yaml, zone,
 };
 
 pub use riskrl_advise::{env, eval, generate, onnx, propose};
@@ -39,4 +40,5 @@ pub use riskrl_advise::{env, eval, generate, onnx, propose};
 #[cfg(feature = "train")]
 pub use riskrl_train as learn;
 
+pub mod commands;
 pub mod output;

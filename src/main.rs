@@ -1,5 +1,5 @@
-//! The `riskrl` command line: parses arguments and hands each subcommand to the
-//! library. Exit codes: 0 all risks acceptable, 1 residual unacceptable risk or a
+//! The `riskrl` command line: the flags, turned into typed and checked options
+//! before any work, and each subcommand handed to `riskrl::commands`. Exit codes: 0 all risks acceptable, 1 residual unacceptable risk or a
 //! failed check, 2 invalid input or usage, 3 runtime failure.
 
 use std::path::{Path, PathBuf};
@@ -7,19 +7,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use riskrl::body::BodyModel;
-use riskrl::cell::Cell;
-use riskrl::convergence::{Assessed, converged};
-use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, EXIT_UNACCEPTABLE, Error, InputError};
-use riskrl::inspect::{inspect, render_tables};
-use riskrl::limits::{Iso13855Edition, iso13855_min_distance, render_min_distance, render_speed_limits, speed_limits};
-use riskrl::measures::{apply_measures, load_measures};
-use riskrl::output::{check_output_path, usage_error, write_output};
-use riskrl::record::{Provenance, RecordInput};
-use riskrl::report::{Report, render_table};
-use riskrl::risk::{Conditions, RiskModel, assess};
-use riskrl::scene::Scene;
-use riskrl::text::{shown_path, to_json_pretty};
+use riskrl::commands::Format;
+use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, Error};
+use riskrl::output::usage_error;
 
 /// The exit codes, shown under every `--help`.
 const EXIT_CODES_HELP: &str = "Exit codes:
@@ -381,8 +371,6 @@ const DEFAULT_SEARCH_BUDGET_S: f64 = 20.0;
 const DEFAULT_POLICY_BUDGET_S: f64 = 5.0;
 /// Sampled rollouts of the policy when none are asked for.
 const DEFAULT_SAMPLES: usize = 16;
-/// Where the shipped policy lies in a checkout.
-const DEFAULT_MODEL: &str = "models/policy.onnx";
 
 impl ProposerArgs {
     fn options(&self) -> Result<riskrl::propose::ProposeOptions, Error> {
@@ -429,7 +417,7 @@ impl ProposerArgs {
         let proposer = if self.search.is_none() {
             let model = match &self.model {
                 Some(m) => m.clone(),
-                None => default_model()?,
+                None => riskrl::commands::model_file::default_model()?,
             };
             Proposer::Policy(policy(model))
         } else {
@@ -449,274 +437,126 @@ impl ProposerArgs {
     }
 }
 
-/// The shipped policy: `models/policy.onnx` beside the executable or in a folder above
-/// it (`cargo run` puts riskrl in `target/release` of the checkout), then in the
-/// current folder, then in the checkout riskrl was built from.
-/// A folder whose Cargo.toml is riskrl's.
-fn is_riskrl_checkout(dir: &Path) -> bool {
-    riskrl::files::read_capped_text(&dir.join("Cargo.toml"), "Cargo.toml", 1 << 20)
-        .is_ok_and(|t| t.lines().any(|l| l.trim() == "name = \"riskrl\""))
-}
-
-fn default_model() -> Result<PathBuf, Error> {
-    let exe = std::env::current_exe().ok();
-    // The executable's folder, and the riskrl checkout it sits in (`cargo run` puts it
-    // in target/release/): not any folder above it, where an unrelated models/ could be.
-    let beside_exe = exe
-        .iter()
-        .flat_map(|e| e.ancestors().skip(1))
-        .enumerate()
-        .filter(|(i, d)| *i == 0 || is_riskrl_checkout(d))
-        .map(|(_, d)| d.join(DEFAULT_MODEL));
-    let here = std::iter::once(PathBuf::from(DEFAULT_MODEL));
-    let built_from = std::iter::once(Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_MODEL));
-    beside_exe.chain(here).chain(built_from).find(|p| p.is_file()).ok_or_else(|| {
-        usage_error(
-            "--model",
-            format!(
-                "no --model given and no {DEFAULT_MODEL} beside riskrl, in the current folder or in the checkout it \
-                 was built from; give --model FILE, train one with `riskrl train`, or use `--search cem`"
-            ),
-        )
-    })
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum Format {
-    Table,
-    Json,
-    Md,
-}
-
 fn run(cli: Cli) -> Result<i32, Error> {
+    use riskrl::commands::{assess, eval, generate, inspect, limits, propose};
     match cli.command {
-        Command::Inspect { cell, json } => {
-            let cell = Cell::load(&cell)?;
-            let scene = Scene::build(&cell)?;
-            let report = inspect(&cell, &scene);
-            if json {
-                println!("{}", to_json(&report)?);
-            } else {
-                print!("{}", render_tables(&cell, &scene, &report));
-            }
-            Ok(EXIT_OK)
-        }
+        Command::Inspect { cell, json } => inspect::run(&cell, json),
         Command::Assess { cell, measures, format, svg } => {
-            assess_command(&cell, measures.as_deref(), &VerifyExtras::default(), format, svg.as_deref())
+            assess::run(&assess::AssessRequest { cell, measures, refine: false, cost: None, format, svg })
         }
         Command::Verify { cell, measures, refine, cost, format, svg } => {
-            let extras = VerifyExtras { refine, cost };
-            assess_command(&cell, Some(&measures), &extras, format, svg.as_deref())
+            assess::run(&assess::AssessRequest { cell, measures: Some(measures), refine, cost, format, svg })
         }
         Command::Propose { cell, proposer, out, format, svg } => {
-            propose_command(&cell, &proposer, out.as_deref(), format, svg.as_deref())
+            let options = proposer.options()?;
+            propose::run(&propose::ProposeRequest { cell, options, out, format, svg })
         }
-        Command::Eval(args) => eval_command(args),
+        Command::Eval(args) => eval::run(&args.request()?),
         Command::Limits { cell, moving_mass, payload, contact_area, stop_time, resolution, edition, json } => {
-            limits(cell, moving_mass, payload, contact_area, stop_time, resolution, &edition, json)
+            let request = limits_request(cell, moving_mass, payload, contact_area, stop_time, resolution, &edition)?;
+            limits::run(&request, json)
         }
-        Command::Train(args) => train_command(args),
-        Command::Export { checkpoint, out } => export_command(&checkpoint, &out),
+        Command::Train(args) => train(args),
+        Command::Export { checkpoint, out } => export(&checkpoint, &out),
         Command::Generate { seed, count, out } => {
-            let written =
-                riskrl::generate::generate(&riskrl::generate::GenerateRequest { seed, count, out_dir: out.clone() })?;
-            println!("wrote {} to {}", riskrl::text::count(written.len(), "cell", "cells"), shown_path(&out));
-            Ok(EXIT_OK)
+            generate::run(&riskrl::generate::GenerateRequest { seed, count, out_dir: out })
         }
     }
 }
 
-/// What `verify` adds to `assess --measures`.
-#[derive(Default)]
-struct VerifyExtras {
-    /// Run the refined check.
-    refine: bool,
-    /// `--cost` weights.
-    cost: Option<riskrl::cell::CostOverrides>,
-}
-
-/// The JSON of `verify`: the report, the reason for each measure and the refined check.
-#[derive(serde::Serialize)]
-struct VerifyJson<'a> {
-    #[serde(flatten)]
-    report: &'a Report,
-    reasons: &'a [riskrl::reasons::MeasureReason],
-    #[serde(skip_serializing_if = "Option::is_none")]
-    refined: Option<&'a riskrl::refine::RefinedCheck>,
-}
-
-/// `assess` and `verify`: the cell's risks, with the measures if given.
-fn assess_command(
-    cell_path: &Path,
-    measures_file: Option<&Path>,
-    extras: &VerifyExtras,
-    format: Format,
-    svg: Option<&Path>,
-) -> Result<i32, Error> {
-    // A folder typo in the output path is found before minutes of assessment.
-    if let Some(path) = svg {
-        check_output_path(path, "--svg")?;
-    }
-    let mut cell = Cell::load(cell_path)?;
-    if let Some(overrides) = &extras.cost {
-        cell.override_cost(overrides)?;
-    }
-    warn_of_the_file(&cell);
-    let measures = match measures_file {
-        Some(m) => Some(load_measures(m, &cell)?),
-        None => None,
-    };
-    // A refinement over the cell's budget is refused before the work.
-    if extras.refine {
-        riskrl::refine::check_budgets(&cell)?;
-    }
-    let robot = riskrl::robot::Robot::load(&cell)?;
-    let (cell, (scene, model, before, mut report, applied), frames) = converged(&cell, &robot, |cell, scene| {
-        let model = RiskModel::new(cell, &scene)?;
-        let baseline = Conditions::baseline(cell, &scene);
-        let before = assess(&scene, &model, &baseline);
-        let (report, applied) = match &measures {
-            Some(list) => {
-                let applied = apply_measures(cell, &scene, &model, list);
-                (Report::with_measures(cell, &scene, &model, list, &applied, &before), Some(applied))
-            }
-            None => (Report::new(cell, &scene, &model, &baseline, &before), None),
-        };
-        let verdict = report.verdict();
-        Ok(Assessed { kept: (scene, model, before, report, applied), verdict })
-    })?;
-    report.set_frames(frames);
-    let refiner = if extras.refine { Some(riskrl::refine::Refiner::new(&cell, &scene.robot)?) } else { None };
-    let after = applied.zip(measures.as_ref());
-    let reasons = match &after {
-        Some((_, list)) => riskrl::reasons::reasons(&cell, &scene, &model, &before, list, &report),
-        None => Vec::new(),
-    };
-    let refined = match (&refiner, &after) {
-        (Some(r), Some((_, list))) => Some(r.check(list, &report)),
-        _ => None,
-    };
-    // Everything is rendered before anything is written: no partial output.
-    let listed: Vec<riskrl::measures::Measure> = after.as_ref().map(|(_, l)| l.to_vec()).unwrap_or_default();
-    let mut lines = riskrl::reasons::lines(&reasons, &listed);
-    if let Some(r) = &refined {
-        lines.extend(r.lines());
-    }
-    let text = match format {
-        Format::Table => render_table(&report) + &lines.iter().map(|l| format!("{l}\n")).collect::<String>(),
-        Format::Json => to_json(&VerifyJson { report: &report, reasons: &reasons, refined: refined.as_ref() })? + "\n",
-        Format::Md => riskrl::record::render(&RecordInput {
-            cell: &cell,
-            scene: &scene,
-            model: &model,
-            before: &before,
-            measures: after.as_ref().map(|(applied, list)| (list.as_slice(), applied)),
-            report: &report,
-            provenance: &Provenance::of_this_run(&cell, &scene.robot, measures_file)?,
-            proposer: None,
-            reasons: &reasons,
-            refined: refined.as_ref(),
-        }),
-    };
-    if let Some(path) = svg {
-        let picture = match &after {
-            Some((applied, list)) => {
-                riskrl::svg::top_view_with_measures(&cell, &scene, &model, &applied.assessment, list)
-            }
-            None => riskrl::svg::top_view(&cell, &scene, &model, &before),
-        };
-        write_output(path, "--svg", &picture)?;
-    }
-    print!("{text}");
-    let holds = refined.as_ref().is_none_or(|r| r.holds);
-    Ok(if report.summary.accepted && holds { EXIT_OK } else { EXIT_UNACCEPTABLE })
-}
-
-/// `propose`: measures by search, verified at the cell's own resolution.
-fn propose_command(
-    cell: &Path,
-    proposer: &ProposerArgs,
-    out: Option<&Path>,
-    format: Format,
-    svg: Option<&Path>,
-) -> Result<i32, Error> {
-    let options = proposer.options()?;
-    if let Some(path) = out {
-        check_output_path(path, "--out")?;
-        if path.canonicalize().ok().is_some_and(|p| cell.canonicalize().ok() == Some(p)) {
-            return Err(usage_error("--out", "is the cell file itself; name a new measures file".into()));
+impl EvalArgs {
+    /// The run the flags ask for, checked: a shard needs a folder for its result files
+    /// and gives no report; `--against` names one cell's file, which `eval` does not have.
+    fn request(self) -> Result<riskrl::commands::eval::EvalRequest, Error> {
+        use riskrl::commands::eval::{EvalOutput, EvalRequest};
+        use riskrl::eval::shard::Shard;
+        let output = |r: EvalReportArgs| EvalOutput { format: r.format.unwrap_or(Format::Table), svg: r.svg };
+        if let Some(EvalMerge::Merge { inputs, report }) = self.merge {
+            return Ok(EvalRequest::Merge { inputs, output: output(report) });
         }
+        let dir = self.dir.expect("clap requires DIR without a subcommand");
+        if self.proposer.against.is_some() {
+            return Err(usage_error(
+                "--against",
+                "names one engineer's file for one cell; `eval` costs the measures.yaml beside each cell.yaml".into(),
+            ));
+        }
+        let options = self.proposer.options()?;
+        let Some(out) = self.out else {
+            if self.shard.is_some() {
+                return Err(usage_error("--shard", "writes a result file per cell: give --out FOLDER for them".into()));
+            }
+            return Ok(EvalRequest::Whole { dir, options, output: output(self.report) });
+        };
+        let shard = match &self.shard {
+            Some(text) => Shard::parse(text)?,
+            None => Shard::WHOLE,
+        };
+        if self.report.format.is_some() || self.report.svg.is_some() {
+            let option = if self.report.format.is_some() { "--format" } else { "--svg" };
+            return Err(usage_error(
+                option,
+                "a shard writes result files; the report comes from `riskrl eval merge OUT...`".into(),
+            ));
+        }
+        Ok(EvalRequest::Shard { dir, options, shard, out })
     }
-    if let Some(path) = svg {
-        check_output_path(path, "--svg")?;
+}
+
+/// Which calculator the `limits` flags ask for, checked.
+fn limits_request(
+    cell: Option<PathBuf>,
+    moving_mass: Option<f64>,
+    payload: Option<f64>,
+    contact_area: Option<f64>,
+    stop_time: Option<f64>,
+    resolution: Option<f64>,
+    edition: &str,
+) -> Result<riskrl::commands::limits::LimitsRequest, Error> {
+    use riskrl::commands::limits::LimitsRequest;
+    if let (Some(stop_time_s), Some(resolution_m)) = (stop_time, resolution) {
+        let edition =
+            edition.parse().map_err(|e: riskrl::limits::LimitsError| usage_error("--edition", e.to_string()))?;
+        return Ok(LimitsRequest::MinDistance { stop_time_s, resolution_m, edition });
     }
-    let p = riskrl::propose::propose(cell, &options)?;
-    let a = &p.assessed;
-    warn_of_the_file(&a.cell);
-    let mut proposer_lines = p.proposer_lines();
-    proposer_lines.extend(p.polish_lines());
-    proposer_lines.extend(p.alternative_lines());
-    let lines = proposer_lines.join("\n");
-    let why = riskrl::reasons::lines(&p.reasons, &p.measures);
-    let why: String = why.iter().map(|l| format!("{l}\n")).collect();
-    let text = match format {
-        Format::Table => format!("{}{why}{}{lines}\n", render_table(&p.report), p.cost_table()),
-        Format::Json => to_json(&p.json())? + "\n",
-        Format::Md => {
-            let proposer = format!("{lines}\n\nCost against the baselines:\n\n{}", p.cost_markdown());
-            riskrl::record::render(&RecordInput {
-                cell: &a.cell,
-                scene: &a.scene,
-                model: &a.model,
-                before: &a.before,
-                measures: Some((&p.measures, &p.applied)),
-                report: &p.report,
-                provenance: &Provenance::of_this_run(&a.cell, &a.scene.robot, None)?,
-                proposer: Some(&proposer),
-                reasons: &p.reasons,
-                refined: p.refined.as_ref(),
+    match (cell, moving_mass, payload) {
+        (Some(cell), _, _) => Ok(LimitsRequest::SpeedsOfCell { cell }),
+        (None, Some(moving_mass_kg), Some(payload_kg)) => {
+            Ok(LimitsRequest::Speeds { moving_mass_kg, payload_kg, contact_area_m2: contact_area.unwrap_or(1.0e-4) })
+        }
+        _ => Err(usage_error(
+            "limits",
+            "give a cell file, or --moving-mass and --payload, or --stop-time and --resolution".into(),
+        )),
+    }
+}
+
+/// `train`: the flags as training options.
+#[cfg(feature = "train")]
+fn train(a: TrainArgs) -> Result<i32, Error> {
+    use riskrl::learn::policy::FrameEncoder;
+    let env = riskrl::env::EnvConfig { frames: a.frames, rows: a.grid, cols: a.grid, ..Default::default() };
+    let imitate = match a.imitate {
+        Some(expert) => {
+            if !(a.expert_budget > 0.0 && a.expert_budget <= MAX_BUDGET_S) {
+                return Err(usage_error(
+                    "--expert-budget",
+                    format!(
+                        "the budget is seconds, more than 0 and at most {MAX_BUDGET_S}; got {}",
+                        riskrl::text::number(a.expert_budget)
+                    ),
+                ));
+            }
+            Some(riskrl::learn::imitate::ImitationOptions {
+                expert,
+                polish_moves: a.expert_moves,
+                budget: std::time::Duration::from_secs_f64(a.expert_budget),
+                epochs: a.imitation_epochs,
             })
         }
+        None => None,
     };
-    if let riskrl::propose::ProposerInfo::Policy { warning: Some(w), .. } = &p.proposer {
-        eprintln!("riskrl: warning: {w}");
-    }
-    if let Some(path) = svg {
-        // The proposal, then each further alternative with its own assessment.
-        let others: Vec<_> = p.alternatives.iter().skip(1).map(|alt| (alt, a.verify(&alt.measures).0)).collect();
-        let mut sets = vec![("with the proposed measures".to_string(), &p.applied.assessment, &p.measures[..])];
-        for (alt, applied) in &others {
-            sets.push((format!("alternative: {}", alt.favours), &applied.assessment, &alt.measures[..]));
-        }
-        let picture = riskrl::svg::before_and_after_each(&a.cell, &a.scene, &a.model, &a.before, &sets);
-        write_output(path, "--svg", &picture)?;
-    }
-    if let Some(path) = out {
-        write_output(
-            path,
-            "--out",
-            &riskrl::propose::measures_file_text(&p.measures, &a.cell, p.accepted(), &p.proposer_name()),
-        )?;
-    }
-    print!("{text}");
-    Ok(if p.accepted() { EXIT_OK } else { EXIT_UNACCEPTABLE })
-}
-
-/// What the user should know of the cell file itself (keys an earlier riskrl read that
-/// this one ignores), on stderr as well as in the report's notes.
-fn warn_of_the_file(cell: &Cell) {
-    for w in &cell.warnings {
-        eprintln!("riskrl: warning: {}: {w}", shown_path(&cell.path));
-    }
-}
-
-/// `train`: PPO; the evaluations of the last update are printed at the end.
-#[cfg(feature = "train")]
-fn train_command(a: TrainArgs) -> Result<i32, Error> {
-    use riskrl::learn::policy::FrameEncoder;
-    use riskrl::learn::train::{TrainOptions, Trainer};
-    let env = riskrl::env::EnvConfig { frames: a.frames, rows: a.grid, cols: a.grid, ..Default::default() };
-    let options = TrainOptions {
+    riskrl::commands::train::run(riskrl::learn::train::TrainOptions {
         cells: a.cells,
         steps: a.steps,
         envs: a.envs,
@@ -738,46 +578,17 @@ fn train_command(a: TrainArgs) -> Result<i32, Error> {
             ..Default::default()
         },
         progress: true,
-        imitate: match a.imitate {
-            Some(expert) => {
-                if !(a.expert_budget > 0.0 && a.expert_budget <= MAX_BUDGET_S) {
-                    return Err(usage_error(
-                        "--expert-budget",
-                        format!(
-                            "the budget is seconds, more than 0 and at most {MAX_BUDGET_S}; got {}",
-                            riskrl::text::number(a.expert_budget)
-                        ),
-                    ));
-                }
-                Some(riskrl::learn::imitate::ImitationOptions {
-                    expert,
-                    polish_moves: a.expert_moves,
-                    budget: std::time::Duration::from_secs_f64(a.expert_budget),
-                    epochs: a.imitation_epochs,
-                })
-            }
-            None => None,
-        },
-    };
-    let mut trainer = Trainer::new(options)?;
-    let last = trainer.run()?;
-    println!("steps={} {}", trainer.ppo.global_step, trainer.summary_line());
-    for e in &last {
-        println!("deterministic {}: return {:.3}, success {}, {} measures", e.cell, e.ret, e.success, e.measures);
-    }
-    Ok(EXIT_OK)
+        imitate,
+    })
 }
 
-/// `export`: checkpoint → ONNX.
 #[cfg(feature = "train")]
-fn export_command(checkpoint: &Path, out: &Path) -> Result<i32, Error> {
-    riskrl::learn::train::export_checkpoint(checkpoint, out)?;
-    println!("wrote {}", riskrl::text::shown_path(out));
-    Ok(EXIT_OK)
+fn export(checkpoint: &Path, out: &Path) -> Result<i32, Error> {
+    riskrl::commands::train::export(checkpoint, out)
 }
 
 #[cfg(not(feature = "train"))]
-fn export_command(_: &Path, _: &Path) -> Result<i32, Error> {
+fn export(_: &Path, _: &Path) -> Result<i32, Error> {
     Err(usage_error(
         "export",
         "this build has no libtorch to read checkpoints; build riskrl with `--features train` (see docs/training.md)"
@@ -786,158 +597,11 @@ fn export_command(_: &Path, _: &Path) -> Result<i32, Error> {
 }
 
 #[cfg(not(feature = "train"))]
-fn train_command(_: TrainArgs) -> Result<i32, Error> {
+fn train(_: TrainArgs) -> Result<i32, Error> {
     Err(usage_error(
         "train",
         "this build has no training; build riskrl with `--features train` (see docs/training.md)".into(),
     ))
-}
-
-/// `eval`: a proposal for every cell of a folder, or of one shard of it, or the merge
-/// of a sharded run.
-fn eval_command(args: EvalArgs) -> Result<i32, Error> {
-    if let Some(EvalMerge::Merge { inputs, report }) = args.merge {
-        report.check()?;
-        let merged = riskrl::eval::shard::merge(&inputs)?;
-        return print_eval(&merged, &shown_path(&inputs[0]), &report);
-    }
-    let dir = args.dir.expect("clap requires DIR without a subcommand");
-    if args.proposer.against.is_some() {
-        return Err(usage_error(
-            "--against",
-            "names one engineer's file for one cell; `eval` costs the measures.yaml beside each cell.yaml".into(),
-        ));
-    }
-    let options = args.proposer.options()?;
-    let shard = match (&args.shard, &args.out) {
-        (Some(_), None) => {
-            return Err(usage_error("--shard", "writes a result file per cell: give --out FOLDER for them".into()));
-        }
-        (shard, Some(_)) => Some(match shard {
-            Some(text) => riskrl::eval::shard::Shard::parse(text)?,
-            None => riskrl::eval::shard::Shard::WHOLE,
-        }),
-        (None, None) => None,
-    };
-    let (Some(shard), Some(out)) = (shard, &args.out) else {
-        args.report.check()?;
-        let report = riskrl::eval::evaluate(&dir, &options)?;
-        return print_eval(&report, &shown_path(&dir), &args.report);
-    };
-    if args.report.format.is_some() || args.report.svg.is_some() {
-        let option = if args.report.format.is_some() { "--format" } else { "--svg" };
-        return Err(usage_error(
-            option,
-            "a shard writes result files; the report comes from `riskrl eval merge OUT...`".into(),
-        ));
-    }
-    let cells = riskrl::eval::find_cells(&dir)?;
-    shard.fits(cells.len())?;
-    riskrl::eval::shard::prepare_out(out)?;
-    let plan = riskrl::eval::Plan::new(&cells, &options, shard)?;
-    for c in &plan.cells {
-        let record = plan.evaluate(c)?;
-        let path = record.write(out)?;
-        let r = &record.result;
-        println!(
-            "{} (index {} of {} cells): {}, cost {}; wrote {}",
-            c.entry,
-            c.index,
-            cells.len(),
-            if r.accepted { "accepted" } else { "NOT accepted" },
-            riskrl::text::fixed(r.cost, 3),
-            shown_path(&path)
-        );
-    }
-    println!(
-        "shard {}/{}: {} written to {}; report the run with `riskrl eval merge {}` once every shard is done",
-        shard.index,
-        shard.count,
-        riskrl::text::count(plan.cells.len(), "result", "results"),
-        shown_path(out),
-        shown_path(out)
-    );
-    Ok(EXIT_OK)
-}
-
-impl EvalReportArgs {
-    /// A folder typo in the SVG path is found before the work.
-    fn check(&self) -> Result<(), Error> {
-        match &self.svg {
-            Some(path) => check_output_path(path, "--svg"),
-            None => Ok(()),
-        }
-    }
-}
-
-/// Prints an `eval` report (and writes its SVG); the exit code says whether every cell
-/// is accepted.
-fn print_eval(report: &riskrl::eval::EvalReport, title: &str, args: &EvalReportArgs) -> Result<i32, Error> {
-    let text = match args.format.unwrap_or(Format::Table) {
-        Format::Table => riskrl::eval::render_table(report),
-        Format::Json => to_json(report)? + "\n",
-        Format::Md => riskrl::eval::render_markdown(report),
-    };
-    if let Some(path) = &args.svg {
-        let times: Vec<Option<f64>> = report.cells.iter().map(|c| c.first_accepted_s).collect();
-        let picture = riskrl::svg::acceptance_vs_budget(title, &times, report.summary.budget_s);
-        write_output(path, "--svg", &picture)?;
-    }
-    print!("{text}");
-    Ok(if report.summary.accepted == report.summary.cells { EXIT_OK } else { EXIT_UNACCEPTABLE })
-}
-
-/// `riskrl limits`: one of the two calculators, chosen by the flags.
-#[allow(clippy::too_many_arguments)]
-fn limits(
-    cell: Option<PathBuf>,
-    moving_mass: Option<f64>,
-    payload: Option<f64>,
-    contact_area: Option<f64>,
-    stop_time: Option<f64>,
-    resolution: Option<f64>,
-    edition: &str,
-    json: bool,
-) -> Result<i32, Error> {
-    let usage = |m: String| Error::Input(InputError::new(std::path::Path::new("command line"), "", m));
-    if let (Some(t), Some(d)) = (stop_time, resolution) {
-        let ed: Iso13855Edition = edition.parse().map_err(|e: riskrl::limits::LimitsError| usage(e.to_string()))?;
-        let dist = iso13855_min_distance(t, d, ed).map_err(|e| usage(e.to_string()))?;
-        if json {
-            println!("{}", to_json(&serde_json::json!({ "iso13855": dist }))?);
-        } else {
-            print!("{}", render_min_distance(&dist, t, d));
-        }
-        return Ok(EXIT_OK);
-    }
-    let (body, m, l, area) = match (cell, moving_mass, payload) {
-        (Some(path), _, _) => {
-            let cell = Cell::load(&path)?;
-            let robot = riskrl::robot::Robot::load(&cell)?;
-            let body = cell.file.risk.body_model(&cell.path)?;
-            let r = &cell.file.robot;
-            let tcp = robot.link_index(&r.tcp.link).unwrap_or(robot.root);
-            (body, robot.moving_mass_kg(r.moving_mass, tcp), r.payload_kg, r.contact_area_m2)
-        }
-        (None, Some(m), Some(l)) => (BodyModel::iso_ts_15066(), m, l, contact_area.unwrap_or(1.0e-4)),
-        _ => {
-            return Err(usage(
-                "give a cell file, or --moving-mass and --payload, or --stop-time and --resolution".into(),
-            ));
-        }
-    };
-    let table = speed_limits(&body, m, l, area).map_err(|e| usage(e.to_string()))?;
-    if json {
-        println!("{}", to_json(&table)?);
-    } else {
-        print!("{}", render_speed_limits(&table, &body));
-    }
-    Ok(EXIT_OK)
-}
-
-/// JSON with numbers rounded to 9 significant digits (see `riskrl::text`).
-fn to_json<T: serde::Serialize>(value: &T) -> Result<String, Error> {
-    to_json_pretty(value).map_err(|e| Error::Runtime(format!("cannot write JSON: {e}")))
 }
 
 fn main() -> ExitCode {

@@ -191,7 +191,7 @@ fn a_budget_that_stops_the_doubling_is_named_and_the_finest_count_used() {
 #[test]
 fn a_hazard_run_split_in_two_is_the_same_verdict_and_a_new_unacceptable_hazard_is_not() {
     let cell = common::examples().join("workspace-sharing/cell.yaml");
-    let assessed = riskrl::propose::AssessedCell::load(&cell).unwrap();
+    let assessed = riskrl::loaded::AssessedCell::load(&cell).unwrap();
     let report = assessed.verify(&[]).1;
     let acceptable = report.summary.acceptable_level;
     let verdict = riskrl::report::Report::verdict;

@@ -81,11 +81,13 @@ fn check_cell(path: &Path) -> Result<(Vec<String>, String), String> {
     dwells_over_work_surfaces(&cell, &scene).map_err(|e| format!("{shown}: {e}"))?;
     // The frames have converged: the same verdict at twice and four times as many.
     let verdict = |r: &riskrl::refine::RefinedCell| {
+        let r = &r.loaded;
         let rep = Report::new(&r.cell, &r.scene, &r.model, &Conditions::baseline(&r.cell, &r.scene), &r.before);
         (rep.summary.accepted, rep.summary.max_risk, unacceptable_ids(&rep))
     };
     let twice = refined_cell(&cell, &scene.robot, Refinement::Frames).map_err(|e| format!("{shown}: {e}"))?;
-    let four = refined_cell(&twice.cell, &scene.robot, Refinement::Frames).map_err(|e| format!("{shown}: {e}"))?;
+    let four =
+        refined_cell(&twice.loaded.cell, &scene.robot, Refinement::Frames).map_err(|e| format!("{shown}: {e}"))?;
     let own = (report.summary.accepted, report.summary.max_risk, unacceptable_ids(&report));
     if verdict(&twice) != own || verdict(&four) != own {
         return Err(format!("{shown}: the verdict changes at twice or four times the frames"));

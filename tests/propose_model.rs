@@ -101,7 +101,7 @@ fn policy_proposal_passes_fresh_verify(name: &str) {
     assert_eq!(code, Some(0), "{name}: fresh verify refused the written measures\n{stderr}\n{stdout}");
     // Every measure written pays for itself: without any one of them the cell is not
     // accepted, or it costs more (a zone's ratio is solved again without a fence).
-    let assessed = riskrl::propose::AssessedCell::load(&example(name)).unwrap();
+    let assessed = riskrl::loaded::AssessedCell::load(&example(name)).unwrap();
     let measures = riskrl::measures::load_measures(Path::new(&out), &assessed.cell).unwrap();
     let with_all = assessed.verify(&measures).1.cost.unwrap().total;
     for i in 0..measures.len() {

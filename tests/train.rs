@@ -343,7 +343,7 @@ fn ppo_learns_an_accepted_proposal_for_the_tiny_cell() {
     // one thread ran this 5 times faster there (27 s against 142 s, the same updates).
     tch::set_num_threads(1);
     let cell = common::examples().join("tiny-aisle/cell.yaml");
-    let assessed = riskrl::propose::AssessedCell::load(&cell).unwrap();
+    let assessed = riskrl::loaded::AssessedCell::load(&cell).unwrap();
     assert!(!assessed.verify(&[]).1.summary.accepted, "the cell needs a measure");
     let out = common::scratch_dir("train-learns");
     let options = TrainOptions {

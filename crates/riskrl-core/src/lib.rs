@@ -24,6 +24,7 @@ pub mod grids;
 pub mod inspect;
 pub mod kinematics;
 pub mod limits;
+pub mod loaded;
 pub mod measures;
 pub mod mesh;
 pub mod motion_bounds;

@@ -13,11 +13,10 @@ use serde::Serialize;
 
 use crate::cell::{Cell, Grid};
 use crate::error::{Error, InputError};
-use crate::measures::{Measure, apply_measures};
+use crate::loaded::LoadedCell;
+use crate::measures::Measure;
 use crate::report::Report;
-use crate::risk::{Conditions, RiskModel, assess};
 use crate::robot::Robot;
-use crate::scene::Scene;
 
 /// One way of sampling the cell more finely.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -57,13 +56,10 @@ impl Refinement {
     }
 }
 
-/// A cell sampled more finely, with its scene, risk model and baseline assessment.
+/// A cell sampled more finely, loaded.
 pub struct RefinedCell {
     pub refinement: Refinement,
-    pub cell: Cell,
-    pub scene: Scene,
-    pub model: RiskModel,
-    pub before: crate::risk::Assessment,
+    pub loaded: LoadedCell,
 }
 
 /// `cell` as `refinement` samples it, within the cell's budget; `robot` is the cell's,
@@ -74,10 +70,7 @@ pub struct RefinedCell {
 pub fn refined_cell(cell: &Cell, robot: &Robot, refinement: Refinement) -> Result<RefinedCell, Error> {
     let fine = refined_file(cell, refinement);
     check_budget(&fine, refinement)?;
-    let scene = Scene::from_robot(&fine, robot.clone())?;
-    let model = RiskModel::new(&fine, &scene)?;
-    let before = assess(&scene, &model, &Conditions::baseline(&fine, &scene));
-    Ok(RefinedCell { refinement, cell: fine, scene, model, before })
+    Ok(RefinedCell { refinement, loaded: LoadedCell::build(fine, robot.clone())? })
 }
 
 /// The cell's file and grid as `refinement` samples them.
@@ -198,9 +191,9 @@ impl RefinedCheck {
 
 /// The verdict of `measures` on one refined cell, against `own` (the report at the
 /// cell's own sampling).
-pub fn verdict_on(fine: &RefinedCell, measures: &[Measure], own: &Report) -> RefinedVerdict {
-    let applied = apply_measures(&fine.cell, &fine.scene, &fine.model, measures);
-    let report = Report::with_measures(&fine.cell, &fine.scene, &fine.model, measures, &applied, &fine.before);
+pub fn verdict_on(refined: &RefinedCell, measures: &[Measure], own: &Report) -> RefinedVerdict {
+    let fine = &refined.loaded;
+    let (_, report) = fine.with_measures(measures);
     let checks_moved: Vec<&'static str> = report
         .checks
         .iter()
@@ -209,7 +202,7 @@ pub fn verdict_on(fine: &RefinedCell, measures: &[Measure], own: &Report) -> Ref
         .collect();
     let s = &report.summary;
     RefinedVerdict {
-        refinement: fine.refinement,
+        refinement: refined.refinement,
         frames: fine.cell.file.trajectory.frames,
         grid: [fine.cell.grid.nx, fine.cell.grid.ny],
         surface_points: fine.cell.file.robot.surface_points,

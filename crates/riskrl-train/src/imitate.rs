@@ -30,8 +30,9 @@ use super::rollout::{Rollout, gae};
 use super::{file_error as runtime, safe_file_stem};
 use riskrl_advise::env::{ACTION_TYPES, Env, EnvSpec};
 use riskrl_advise::onnx::contract::sha256_hex;
-use riskrl_advise::propose::{AssessedCell, PolicyConfig, ProposeOptions, Proposer, measures_file_text, propose};
+use riskrl_advise::propose::{PolicyConfig, ProposeOptions, Proposer, measures_file_text, propose};
 use riskrl_core::error::{Error, InputError};
+use riskrl_core::loaded::AssessedCell;
 use riskrl_core::measures::{Measure, load_measures};
 use riskrl_core::refine::Refiner;
 

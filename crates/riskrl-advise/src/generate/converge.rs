@@ -8,11 +8,8 @@ use std::path::Path;
 use riskrl_core::body::BodyModel;
 use riskrl_core::cell::Cell;
 pub(super) use riskrl_core::convergence::Verdict;
-use riskrl_core::refine::RefinedCell;
-use riskrl_core::report::Report;
-use riskrl_core::risk::{Assessment, Conditions, RiskModel, assess};
+use riskrl_core::loaded::LoadedCell;
 use riskrl_core::robot::Robot;
-use riskrl_core::scene::Scene;
 
 /// Fewest frames of a generated cell.
 const MIN_FRAMES: usize = 16;
@@ -33,44 +30,14 @@ pub(super) fn rule_frames(cycle_s: f64, peak_point_speed_mps: f64) -> usize {
     needed.max(MIN_FRAMES).div_ceil(FRAME_STEP) * FRAME_STEP
 }
 
-/// A cell as riskrl builds it: its scene, risk model and assessment without measures.
-pub(super) struct Built {
-    pub cell: Cell,
-    pub scene: Scene,
-    pub model: RiskModel,
-    pub before: Assessment,
-}
-
-impl Built {
-    /// Builds the cell file `text` as read from `path`, with the already loaded `robot`.
-    pub(super) fn from_text(text: &str, path: &Path, robot: &Robot) -> Result<Built, String> {
-        let cell = Cell::from_yaml(text, path).map_err(|e| e.to_string())?;
-        let scene = Scene::from_robot(&cell, robot.clone()).map_err(|e| e.to_string())?;
-        let model = RiskModel::new(&cell, &scene).map_err(|e| e.to_string())?;
-        let before = assess(&scene, &model, &Conditions::baseline(&cell, &scene));
-        Ok(Built { cell, scene, model, before })
-    }
-
-    pub(super) fn from_refined(r: RefinedCell) -> Built {
-        Built { cell: r.cell, scene: r.scene, model: r.model, before: r.before }
-    }
-
-    pub(super) fn verdict(&self) -> Verdict {
-        verdict(&self.cell, &self.scene, &self.model, &self.before)
-    }
-
-    pub(super) fn baseline_report(&self) -> Report {
-        Report::new(&self.cell, &self.scene, &self.model, &Conditions::baseline(&self.cell, &self.scene), &self.before)
-    }
-}
-
-/// The verdict of the cell without measures, assessed as `before`.
-pub(super) fn verdict(cell: &Cell, scene: &Scene, model: &RiskModel, before: &Assessment) -> Verdict {
-    Report::new(cell, scene, model, &Conditions::baseline(cell, scene), before).verdict()
+/// The cell file `text` as read from `path`, loaded with the already loaded `robot`.
+pub(super) fn load_text(text: &str, path: &Path, robot: &Robot) -> Result<LoadedCell, String> {
+    let cell = Cell::from_yaml(text, path).map_err(|e| e.to_string())?;
+    LoadedCell::build(cell, robot.clone()).map_err(|e| e.to_string())
 }
 
 /// `verdicts` all equal the first (the cell's own frames against twice and four times).
-pub(super) fn converged(verdicts: &[Verdict]) -> bool {
+pub(super) fn same_verdicts(verdicts: &[Verdict]) -> bool {
     verdicts.windows(2).all(|w| w[0] == w[1])
 }
 

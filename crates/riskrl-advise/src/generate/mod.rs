@@ -40,7 +40,7 @@ use rayon::prelude::*;
 
 use arms::{ARMS, ArmModel};
 use clearance::{ArmGeometry, ArmPose, Obstacles, Sweep};
-use converge::{Built, MAX_FRAMES, converged, rule_frames};
+use converge::{MAX_FRAMES, load_text, rule_frames, same_verdicts};
 use dice::Dice;
 pub use families::Family;
 use families::{Draft, Pending};
@@ -51,6 +51,7 @@ use riskrl_core::error::{Error, InputError};
 use riskrl_core::files::plain_io_error;
 use riskrl_core::grids::BitGrid;
 use riskrl_core::kinematics::JointMap;
+use riskrl_core::loaded::LoadedCell;
 use riskrl_core::measures::apply_measures;
 use riskrl_core::refine::{Refinement, Refiner, refined_cell};
 use riskrl_core::report::Report;
@@ -323,7 +324,7 @@ impl Draw<'_> {
     /// planted reference holds.
     fn accepted(&self, d: &mut Draft) -> Result<GeneratedCell, String> {
         let mut frames = d.frames;
-        let mut own = Built::from_text(&self.text_at(d, frames), self.path, self.robot)?;
+        let mut own = load_text(&self.text_at(d, frames), self.path, self.robot)?;
         self.valid(d, &own)?;
         if own.verdict().accepted {
             return Err("every risk is acceptable without measures".into());
@@ -331,15 +332,15 @@ impl Draw<'_> {
         let mut planted = self.reference_at(d, &own)?;
         let mut twice = refined(&own.cell, self.robot, Refinement::Frames)?;
         loop {
-            let four = refined(&twice.cell, self.robot, Refinement::Frames)?;
-            if converged(&[own.verdict(), verdict_of(&twice), verdict_of(&four)]) {
+            let four = refined(&twice.loaded.cell, self.robot, Refinement::Frames)?;
+            if same_verdicts(&[own.verdict(), twice.loaded.verdict(), four.loaded.verdict()]) {
                 break;
             }
             frames *= 2;
             if frames > MAX_FRAMES {
                 return Err(format!("the verdict has not converged at {} frames", frames / 2));
             }
-            own = Built::from_refined(twice);
+            own = twice.loaded;
             twice = four;
             planted = self.reference_at(d, &own)?;
         }
@@ -386,7 +387,7 @@ impl Draw<'_> {
 
     /// What riskrl itself checks of a cell, and the arm's clearance from every final
     /// component along the path the cell file gives.
-    fn valid(&self, d: &Draft, own: &Built) -> Result<(), String> {
+    fn valid(&self, d: &Draft, own: &LoadedCell) -> Result<(), String> {
         let (cell, scene, model) = (&own.cell, &own.scene, &own.model);
         // The built-in robots' own warnings (the gripper's declared 0 kg) are known.
         if let Some(w) = scene.warnings.iter().find(|w| !scene.robot.warnings.contains(w)) {
@@ -419,7 +420,7 @@ impl Draw<'_> {
 
     /// The planted reference of `d` on the cell `own`, and its report there, when
     /// riskrl accepts it at the cell's own sampling.
-    fn reference_at(&self, d: &Draft, own: &Built) -> Result<(reference::Reference, Report), String> {
+    fn reference_at(&self, d: &Draft, own: &LoadedCell) -> Result<(reference::Reference, Report), String> {
         let reference = reference::build(&d.planted, &own.cell, &own.scene, &own.baseline_report())?;
         if !riskrl_core::measures::valid_set(&reference.measures, &own.cell) {
             return Err("the planted reference is not a valid measures file".into());
@@ -442,10 +443,6 @@ impl Draw<'_> {
 /// `cell` as `refinement` samples it.
 fn refined(cell: &Cell, robot: &Robot, refinement: Refinement) -> Result<riskrl_core::refine::RefinedCell, String> {
     refined_cell(cell, robot, refinement).map_err(|e| e.to_string())
-}
-
-fn verdict_of(r: &riskrl_core::refine::RefinedCell) -> converge::Verdict {
-    converge::verdict(&r.cell, &r.scene, &r.model, &r.before)
 }
 
 /// Where the robot's base stands.

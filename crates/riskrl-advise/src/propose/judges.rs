@@ -5,12 +5,12 @@
 
 use std::sync::Arc;
 
-use super::AssessedCell;
 use super::polish::Judge;
 use crate::env::EnvSpec;
 use riskrl_core::cell::Cell;
 use riskrl_core::cell::CostWeights;
 use riskrl_core::cost::Cost;
+use riskrl_core::loaded::AssessedCell;
 use riskrl_core::measures::{EvaluationCache, Measure, apply_measures_cached, valid_set};
 use riskrl_core::refine::RefinedCell;
 use riskrl_core::report::Report;
@@ -92,7 +92,7 @@ impl<'a> CellJudge<'a> {
         if !report.summary.accepted {
             return None;
         }
-        let f = self.finer;
+        let f = &self.finer.loaded;
         let applied = apply_measures_cached(&f.cell, &f.scene, &f.model, measures, &mut self.caches[1], &self.hints[1]);
         self.hints[1] = applied.zones.iter().map(|z| z.share()).collect();
         let fine = Report::with_measures(&f.cell, &f.scene, &f.model, measures, &applied, &f.before);

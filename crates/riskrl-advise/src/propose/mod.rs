@@ -42,19 +42,16 @@ use cem::{CemConfig, SearchStats};
 use judges::{CellJudge, PolicyJudge};
 use policy::{RolloutStats, rollouts};
 use polish::{Bounds, PolishStats, polish};
-use riskrl_core::cell::Cell;
-use riskrl_core::cell::{CostOverrides, CostWeights};
+use riskrl_core::cell::{Cell, CostOverrides, CostWeights};
 use riskrl_core::check::Check;
-use riskrl_core::convergence::{Assessed, FrameCount, converged};
 use riskrl_core::cost::Cost;
 use riskrl_core::error::{Error, InputError};
+use riskrl_core::loaded::AssessedCell;
 use riskrl_core::measures::{Applied, DetectionBarrier, Measure, MeasureEntry, PhysicalBarrier, TcpZone};
-use riskrl_core::measures::{ZONE_MAX_HEIGHT_M, apply_measures, load_measures};
+use riskrl_core::measures::{ZONE_MAX_HEIGHT_M, load_measures};
 use riskrl_core::reasons::{MeasureReason, reasons};
 use riskrl_core::refine::{RefinedCheck, Refiner};
 use riskrl_core::report::{HazardEntry, Report, Summary};
-use riskrl_core::risk::{Assessment, Conditions, RiskModel, assess};
-use riskrl_core::scene::Scene;
 
 /// Which proposer, and its settings.
 #[derive(Debug, Clone)]
@@ -125,66 +122,6 @@ impl ProposeOptions {
 
 /// Most alternatives `--alternatives` may ask for: each is a polish run of its own.
 pub const MAX_ALTERNATIVES: usize = 4;
-
-/// The cell at its own resolution, assessed without measures.
-pub struct AssessedCell {
-    pub cell: Cell,
-    pub scene: Scene,
-    pub model: RiskModel,
-    pub before: Assessment,
-    /// The frame count the cell is assessed at (its file's frames are a minimum).
-    pub frames: FrameCount,
-    /// The cell at the frames its file asks for, from which `verify` converges.
-    requested: Cell,
-}
-
-impl AssessedCell {
-    pub fn load(path: &Path) -> Result<AssessedCell, Error> {
-        AssessedCell::load_with_cost(path, None)
-    }
-
-    /// The cell with the cost weights `cost` over its own.
-    pub fn load_with_cost(path: &Path, cost: Option<&CostOverrides>) -> Result<AssessedCell, Error> {
-        let mut cell = Cell::load(path)?;
-        if let Some(overrides) = cost {
-            cell.override_cost(overrides)?;
-        }
-        let robot = riskrl_core::robot::Robot::load(&cell)?;
-        let requested = cell.clone();
-        let (cell, (scene, model, before), frames) = converged(&cell, &robot, |cell, scene| {
-            let model = RiskModel::new(cell, &scene)?;
-            let baseline = Conditions::baseline(cell, &scene);
-            let before = assess(&scene, &model, &baseline);
-            let verdict = Report::new(cell, &scene, &model, &baseline, &before).verdict();
-            Ok(Assessed { kept: (scene, model, before), verdict })
-        })?;
-        Ok(AssessedCell { cell, scene, model, before, frames, requested })
-    }
-
-    /// Whether `riskrl verify` of a file of `measures`, from a fresh process, accepts
-    /// it: the frames converged with the measures from the count the file asks for,
-    /// as `verify` does. That can be a coarser count than the one this cell was
-    /// converged to without measures, at which propose judges, and a coarser count's
-    /// bounds are wider: a set on the edge of what holds can pass here and fail there.
-    pub fn fresh_verify_accepts(&self, measures: &[Measure]) -> bool {
-        let verdict = converged(&self.requested, &self.scene.robot, |cell, scene| {
-            let model = RiskModel::new(cell, &scene)?;
-            let before = assess(&scene, &model, &Conditions::baseline(cell, &scene));
-            let applied = apply_measures(cell, &scene, &model, measures);
-            let report = Report::with_measures(cell, &scene, &model, measures, &applied, &before);
-            Ok(Assessed { kept: report.summary.accepted, verdict: report.verdict() })
-        });
-        verdict.is_ok_and(|(_, accepted, _)| accepted)
-    }
-
-    /// The measures' report at the cell's own resolution, as `verify` prints it.
-    pub fn verify(&self, measures: &[Measure]) -> (Applied, Report) {
-        let applied = apply_measures(&self.cell, &self.scene, &self.model, measures);
-        let mut report = Report::with_measures(&self.cell, &self.scene, &self.model, measures, &applied, &self.before);
-        report.set_frames(self.frames.clone());
-        (applied, report)
-    }
-}
 
 /// What the search did, for the report.
 #[derive(Debug, Clone, Serialize)]
