@@ -13,7 +13,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use riskrl::propose::cem::CemConfig;
-use riskrl::propose::{PolicyConfig, Proposal, ProposeOptions, Proposer, propose};
+use riskrl::propose::{PolicyRollouts, Proposal, ProposeOptions, Proposer, propose};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -66,7 +66,7 @@ fn main() {
                     let cem = CemConfig { seed, ..Default::default() };
                     ProposeOptions::new(Proposer::Search(cem), Duration::from_secs_f64(budget))
                 } else {
-                    let config = PolicyConfig { model: model.clone(), samples: 16, seed };
+                    let config = PolicyRollouts { model: model.clone(), samples: 16, seed };
                     ProposeOptions::new(Proposer::Policy(config), Duration::from_secs_f64(policy_budget))
                 };
                 let options = ProposeOptions { against: riskrl::propose::engineer_file_beside(&cell), ..options };

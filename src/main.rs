@@ -374,7 +374,7 @@ const DEFAULT_SAMPLES: usize = 16;
 
 impl ProposerArgs {
     fn options(&self) -> Result<riskrl::propose::ProposeOptions, Error> {
-        use riskrl::propose::{MAX_ALTERNATIVES, PolicyConfig, ProposeOptions, Proposer};
+        use riskrl::propose::{MAX_ALTERNATIVES, PolicyRollouts, ProposeOptions, Proposer};
         if self.polish_moves.is_some_and(|n| n > riskrl::propose::MAX_POLISH_EVALUATIONS) {
             return Err(usage_error(
                 "--polish-moves",
@@ -413,7 +413,7 @@ impl ProposerArgs {
                 format!("at most {} sampled rollouts; got {samples}", riskrl::propose::policy::MAX_SAMPLES),
             ));
         }
-        let policy = |model: PathBuf| PolicyConfig { model, samples, seed: self.seed };
+        let policy = |model: PathBuf| PolicyRollouts { model, samples, seed: self.seed };
         let proposer = if self.search.is_none() {
             let model = match &self.model {
                 Some(m) => m.clone(),

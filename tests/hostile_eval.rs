@@ -57,6 +57,18 @@ fn hostile_eval_input_is_refused_in_one_line_before_the_work() {
     let text = text.replace("../../examples/robots/arm6/arm6.urdf", &s(&robot));
     std::fs::write(shut.join("two/cell.yaml"), text).unwrap();
     std::fs::create_dir_all(folder_reference.join("one/reference.measures.yaml")).unwrap();
+    // A second cell, after the good one, that only a later step would refuse: its
+    // refined check is over its frame budget, or its cost weights are all zero once
+    // `--cost` is set over them. Both are named before the good cell is proposed for.
+    let second = |name: &str, edit: &dyn Fn(String) -> String| {
+        let dir = cells(&root, name, &[]);
+        std::fs::create_dir_all(dir.join("two")).unwrap();
+        std::fs::write(dir.join("two/cell.yaml"), edit(common::ur5e_cell_yaml())).unwrap();
+        dir
+    };
+    let refine_over_budget = second("refine-over-budget", &|t| t + "budget: { max_frames: 20 }\n");
+    let zero_cost =
+        second("zero-cost", &|t| t + "cost: { cycle_time: 0, floor: 0, measure: 0, zone_volume_time: 1 }\n");
     // Every shard digests every cell file of the folder: one over the size limit is
     // named by shard 0/2 too, though shard 1/2 would evaluate it.
     let huge_other = cells(&root, "huge-cell-of-another-shard", &[]);
@@ -134,6 +146,16 @@ fn hostile_eval_input_is_refused_in_one_line_before_the_work() {
             "a cell whose entry the search's grid shuts",
             eval(&s(&shut), &[]),
             vec!["two/cell.yaml", "humans.access[0]", "policy's 32 × 32 grid of 0.080 m cells"],
+        ),
+        (
+            "a second cell whose refined check is over its budget",
+            eval(&s(&refine_over_budget), &["--shard", "0/1", "--out", &out_s]),
+            vec!["two/cell.yaml", "budget.max_frames"],
+        ),
+        (
+            "a second cell whose weights --cost makes all zero",
+            eval(&s(&zero_cost), &["--cost", "zone_volume_time=0", "--shard", "0/1", "--out", &out_s]),
+            vec!["two/cell.yaml", "cost.", "above 0"],
         ),
         (
             "a model that is not there",

@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use riskrl::cell::CostWeights;
 use riskrl::cost::Cost;
-use riskrl::env::{EnvConfig, EnvSpec, Figures, reward};
+use riskrl::env::{EnvConfig, EnvSpec, RewardFigures, reward};
 use riskrl::propose::cem::CemConfig;
 use riskrl::propose::{ProposeOptions, Proposer, propose};
 
@@ -137,10 +137,10 @@ fn the_reward_of_a_doubled_cycle_time_is_what_the_docs_say() {
     let spec = Arc::new(EnvSpec::new(&cell, EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 }).unwrap());
     let doubled = Cost::new(&CostWeights::default(), 1.0, 0.0, 0, 0.0);
     assert_eq!(doubled.total, 1.0);
-    let old = Figures { cost: 0.0, ..spec.baseline.clone() };
-    let new = Figures { cost: doubled.total, ..spec.baseline.clone() };
+    let old = RewardFigures { cost: 0.0, ..spec.baseline.clone() };
+    let new = RewardFigures { cost: doubled.total, ..spec.baseline.clone() };
     assert!((reward(&spec, &old, &new) - -0.1).abs() < 1e-12);
     // Halving the probability-of-contact sum with no cost: +α_PO × 0.5 = +2.5.
-    let safer = Figures { po_sum: spec.baseline.po_sum / 2.0, ..spec.baseline.clone() };
+    let safer = RewardFigures { po_sum: spec.baseline.po_sum / 2.0, ..spec.baseline.clone() };
     assert!((reward(&spec, &old, &safer) - 2.5).abs() < 1e-9);
 }

@@ -344,7 +344,7 @@ fn a_missing_runtime_is_exit_3_with_the_install_hint() {
 #[test]
 fn a_search_started_from_the_policy_replays_its_rollouts_first() {
     use riskrl::propose::cem::CemConfig;
-    use riskrl::propose::{PolicyConfig, ProposeOptions, Proposer, propose};
+    use riskrl::propose::{PolicyRollouts, ProposeOptions, Proposer, propose};
     let cem = CemConfig {
         budget: Duration::from_secs(600),
         seed: 1,
@@ -354,7 +354,7 @@ fn a_search_started_from_the_policy_replays_its_rollouts_first() {
     };
     let mut options = ProposeOptions::new(Proposer::Search(cem), Duration::from_secs(600));
     options.polish_moves = 10;
-    options.warm_start = Some(PolicyConfig { model: shipped_model(), samples: 4, seed: 0 });
+    options.warm_start = Some(PolicyRollouts { model: shipped_model(), samples: 4, seed: 0 });
     let p = propose(&example("workspace-sharing"), &options).unwrap();
     let search = p.proposer.search().unwrap();
     assert_eq!(search.stats.warm_start, 5, "the deterministic rollout and 4 samples");

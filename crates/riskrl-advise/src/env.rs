@@ -206,7 +206,7 @@ pub struct Step {
 
 /// The figures the reward compares, for a set of applied measures.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Figures {
+pub struct RewardFigures {
     pub po_sum: f64,
     pub r_sum: u64,
     /// The user's cost of the measures (`riskrl_core::cost`, the cell's weights).
@@ -214,11 +214,11 @@ pub struct Figures {
     pub success: bool,
 }
 
-impl Figures {
-    fn of(applied: &Applied, cell: &Cell, cost: f64) -> Figures {
+impl RewardFigures {
+    fn of(applied: &Applied, cell: &Cell, cost: f64) -> RewardFigures {
         let a = &applied.assessment;
         let checks_pass = applied.checks(cell.file.measures.tcp_zone.min_speed_ratio).iter().all(|c| c.passed);
-        Figures {
+        RewardFigures {
             po_sum: a.po_sum,
             r_sum: a.r_sum,
             cost,
@@ -233,8 +233,8 @@ pub struct EnvSpec {
     pub scene: Scene,
     pub model: RiskModel,
     pub config: EnvConfig,
-    /// Figures of the cell without measures: the reward's normalisations.
-    pub baseline: Figures,
+    /// RewardFigures of the cell without measures: the reward's normalisations.
+    pub baseline: RewardFigures,
     /// Number of (area, region, frame, point) entries with R > 0 without measures.
     pub baseline_r_entries: u64,
     /// The observation encoding: [`Observation::CURRENT`] unless a policy of an
@@ -277,7 +277,7 @@ impl EnvSpec {
         })?;
         let baseline_applied = apply_measures(&policy, &scene, &model, &[]);
         // Without measures nothing is slowed or closed: the cost is 0.
-        let baseline = Figures::of(&baseline_applied, &policy, 0.0);
+        let baseline = RewardFigures::of(&baseline_applied, &policy, 0.0);
         let mut mhaa = BitGrid::for_grid(&grid);
         for (_, cells) in &model.mandatory {
             mhaa.union_with(cells);
@@ -310,7 +310,7 @@ impl EnvSpec {
     pub fn judge(&self, measures: &[Measure], cache: &mut EvaluationCache, hints: &[f64]) -> (Cost, bool, Applied) {
         let applied = apply_measures_cached(&self.cell, &self.scene, &self.model, measures, cache, hints);
         let cost = self.cost_of(&applied, measures.len());
-        let figures = Figures::of(&applied, &self.cell, cost.total);
+        let figures = RewardFigures::of(&applied, &self.cell, cost.total);
         (cost, figures.success, applied)
     }
 
@@ -438,7 +438,7 @@ impl EnvSpec {
 
 /// A measure under construction.
 #[derive(Debug, Clone, PartialEq)]
-enum Open {
+enum UnfinishedMeasure {
     Fence(Vec<[f64; 2]>),
     Curtain { window: [f64; 2], points: Vec<[f64; 2]> },
     Zone { first: [f64; 3], second: Option<[f64; 3]>, window: Option<[f64; 2]> },
@@ -449,12 +449,12 @@ pub struct Env {
     spec: Arc<EnvSpec>,
     /// Accepted measures.
     measures: Vec<Measure>,
-    open: Option<Open>,
+    open: Option<UnfinishedMeasure>,
     /// Executed action tokens, one per step.
     tokens: Vec<[f32; ACTION_TOKEN]>,
     /// Shared with the spec's baseline until a measure is accepted: a reset copies nothing.
     applied: Arc<Applied>,
-    figures: Figures,
+    figures: RewardFigures,
     /// Cells of the accepted fences (PBO).
     fence_cells: BitGrid,
     /// Window and cells of each accepted light curtain (DBO at the frames of its window).
@@ -517,16 +517,16 @@ impl Env {
     pub fn spec(&self) -> &Arc<EnvSpec> {
         &self.spec
     }
-    pub fn figures(&self) -> &Figures {
+    pub fn figures(&self) -> &RewardFigures {
         &self.figures
     }
 
     fn open_is_complete(&self) -> bool {
         match &self.open {
             None => true,
-            Some(Open::Fence(p)) => p.len() >= 2,
-            Some(Open::Curtain { points, .. }) => points.len() >= 2,
-            Some(Open::Zone { second, .. }) => second.is_some(),
+            Some(UnfinishedMeasure::Fence(p)) => p.len() >= 2,
+            Some(UnfinishedMeasure::Curtain { points, .. }) => points.len() >= 2,
+            Some(UnfinishedMeasure::Zone { second, .. }) => second.is_some(),
         }
     }
 
@@ -534,9 +534,9 @@ impl Env {
         let m = &self.spec.cell.file.measures;
         match &self.open {
             None => true,
-            Some(Open::Fence(p)) => p.len() >= m.physical_barrier.max_points,
-            Some(Open::Curtain { points, .. }) => points.len() >= m.detection_barrier.max_points,
-            Some(Open::Zone { window, .. }) => window.is_some(),
+            Some(UnfinishedMeasure::Fence(p)) => p.len() >= m.physical_barrier.max_points,
+            Some(UnfinishedMeasure::Curtain { points, .. }) => points.len() >= m.detection_barrier.max_points,
+            Some(UnfinishedMeasure::Zone { window, .. }) => window.is_some(),
         }
     }
 
@@ -546,7 +546,7 @@ impl Env {
     pub fn mask(&self) -> [bool; 5] {
         let complete = self.open_is_complete();
         let zones = self.measures.iter().filter(|m| matches!(m, Measure::TcpZone(_))).count()
-            + matches!(self.open, Some(Open::Zone { .. })) as usize;
+            + matches!(self.open, Some(UnfinishedMeasure::Zone { .. })) as usize;
         let zones_left = zones < self.spec.cell.max_zones();
         [complete, complete, complete && zones_left, self.open.is_some() && !self.open_is_full(), complete]
     }
@@ -563,7 +563,7 @@ impl Env {
             ActionType::Zone => XYZ,
             ActionType::End => [false; 3],
             ActionType::Point => match &self.open {
-                Some(Open::Zone { second: None, .. }) => XYZ,
+                Some(UnfinishedMeasure::Zone { second: None, .. }) => XYZ,
                 Some(_) => XY,
                 None => [false; 3],
             },
@@ -587,10 +587,10 @@ impl Env {
         let mut outcome = Step { reward: 0.0, terminated: false, truncated: false, success: false, rejected: false };
         match kind {
             ActionType::Point => match &mut self.open {
-                Some(Open::Fence(points)) | Some(Open::Curtain { points, .. }) => {
+                Some(UnfinishedMeasure::Fence(points)) | Some(UnfinishedMeasure::Curtain { points, .. }) => {
                     points.push(spec.floor_point(action.p))
                 }
-                Some(Open::Zone { second, window, .. }) => match second {
+                Some(UnfinishedMeasure::Zone { second, window, .. }) => match second {
                     None => *second = Some(spec.space_point(action.p)),
                     Some(_) => *window = Some(spec.window(action.p)),
                 },
@@ -601,10 +601,12 @@ impl Env {
                     self.complete(open, &mut outcome);
                 }
                 self.open = match kind {
-                    ActionType::Fence => Some(Open::Fence(vec![spec.floor_point(action.p)])),
-                    ActionType::Curtain => Some(Open::Curtain { window: spec.window(action.p), points: Vec::new() }),
+                    ActionType::Fence => Some(UnfinishedMeasure::Fence(vec![spec.floor_point(action.p)])),
+                    ActionType::Curtain => {
+                        Some(UnfinishedMeasure::Curtain { window: spec.window(action.p), points: Vec::new() })
+                    }
                     ActionType::Zone => {
-                        Some(Open::Zone { first: spec.space_point(action.p), second: None, window: None })
+                        Some(UnfinishedMeasure::Zone { first: spec.space_point(action.p), second: None, window: None })
                     }
                     _ => None,
                 };
@@ -628,14 +630,14 @@ impl Env {
     }
 
     /// Applies or rejects a completed measure and prices the change.
-    fn complete(&mut self, open: Open, outcome: &mut Step) {
+    fn complete(&mut self, open: UnfinishedMeasure, outcome: &mut Step) {
         let spec = self.spec.clone();
         let measure = match open {
-            Open::Fence(points) => Measure::PhysicalBarrier(PhysicalBarrier { points }),
-            Open::Curtain { window, points } => {
+            UnfinishedMeasure::Fence(points) => Measure::PhysicalBarrier(PhysicalBarrier { points }),
+            UnfinishedMeasure::Curtain { window, points } => {
                 Measure::DetectionBarrier(DetectionBarrier { points, active_s: window })
             }
-            Open::Zone { first, second, window } => {
+            UnfinishedMeasure::Zone { first, second, window } => {
                 let second = second.unwrap_or(first);
                 let lo = [first[0].min(second[0]), first[1].min(second[1]), first[2].min(second[2])];
                 let hi = [first[0].max(second[0]), first[1].max(second[1]), first[2].max(second[2])];
@@ -674,7 +676,7 @@ impl Env {
         if applied.assessment.mhaa_blocked.len() > self.applied.assessment.mhaa_blocked.len() {
             return reject(self, outcome, |r| &mut r.mhaa_blocked);
         }
-        let figures = Figures::of(&applied, &spec.cell, spec.cost_of(&applied, trial.len()).total);
+        let figures = RewardFigures::of(&applied, &spec.cell, spec.cost_of(&applied, trial.len()).total);
         outcome.reward += reward(&spec, &self.figures, &figures);
         if figures.success {
             outcome.reward += spec.cell.file.reward.success_bonus;
@@ -782,7 +784,7 @@ impl Env {
 /// cell's own baseline so that neither vanishes with the grid's extent (0 when its
 /// baseline is 0) — less the user's cost added (`riskrl_core::cost`), so that the policy is
 /// pushed towards what the user would pick, not only towards the first success.
-pub fn reward(spec: &EnvSpec, old: &Figures, new: &Figures) -> f64 {
+pub fn reward(spec: &EnvSpec, old: &RewardFigures, new: &RewardFigures) -> f64 {
     let k = &spec.cell.file.reward;
     let rel = |d: f64, b: f64| if b > 0.0 { d / b } else { 0.0 };
     let d_po = rel(new.po_sum - old.po_sum, spec.baseline.po_sum);
@@ -821,8 +823,8 @@ impl VecEnv {
 }
 
 /// A from-scratch assessment of the environment's measures, for checking its state.
-pub fn fresh_figures(env: &Env) -> Figures {
+pub fn fresh_figures(env: &Env) -> RewardFigures {
     let spec = &env.spec;
     let applied = apply_measures(&spec.cell, &spec.scene, &spec.model, &env.measures);
-    Figures::of(&applied, &spec.cell, spec.cost_of(&applied, env.measures.len()).total)
+    RewardFigures::of(&applied, &spec.cell, spec.cost_of(&applied, env.measures.len()).total)
 }

@@ -30,7 +30,7 @@ use super::rollout::{Rollout, gae};
 use super::{file_error as runtime, safe_file_stem};
 use riskrl_advise::env::{ACTION_TYPES, Env, EnvSpec};
 use riskrl_advise::onnx::contract::sha256_hex;
-use riskrl_advise::propose::{PolicyConfig, ProposeOptions, Proposer, measures_file_text, propose};
+use riskrl_advise::propose::{PolicyRollouts, ProposeOptions, Proposer, measures_file_text, propose};
 use riskrl_core::error::{Error, InputError};
 use riskrl_core::loaded::AssessedCell;
 use riskrl_core::measures::{Measure, load_measures};
@@ -247,7 +247,7 @@ fn expert_answer(
     expert_sha256: &str,
     folder: &Path,
 ) -> Result<Demonstration, Error> {
-    let config = PolicyConfig { model: options.expert.clone(), samples: 0, seed: 0 };
+    let config = PolicyRollouts { model: options.expert.clone(), samples: 0, seed: 0 };
     let mut propose_options = ProposeOptions::new(Proposer::Policy(config), options.budget);
     propose_options.polish_moves = options.polish_moves;
     let p = propose(c.path, &propose_options)?;

@@ -177,7 +177,7 @@ pub struct RateAnchor {
 
 /// One finished episode.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Episode {
+pub struct FinishedEpisode {
     pub ret: f32,
     pub success: bool,
 }
@@ -196,7 +196,7 @@ pub struct Ppo<N: ActorCritic> {
     /// The learning-rate schedule's anchor (saved with checkpoints).
     pub rate_anchor: RateAnchor,
     running_return: Vec<f32>,
-    pub recent: VecDeque<Episode>,
+    pub recent: VecDeque<FinishedEpisode>,
     pub episodes: u64,
 }
 
@@ -368,7 +368,7 @@ impl<N: ActorCritic> Ppo<N> {
             for (i, o) in out.iter().enumerate() {
                 self.running_return[i] += o.reward;
                 if o.ended() {
-                    self.finish_episode(Episode { ret: self.running_return[i], success: o.success });
+                    self.finish_episode(FinishedEpisode { ret: self.running_return[i], success: o.success });
                     self.running_return[i] = 0.0;
                 }
                 self.rollout.push_outcome(o.reward + self.config.gamma * bootstrap[i], o.ended());
@@ -401,7 +401,7 @@ impl<N: ActorCritic> Ppo<N> {
         values
     }
 
-    fn finish_episode(&mut self, e: Episode) {
+    fn finish_episode(&mut self, e: FinishedEpisode) {
         self.episodes += 1;
         self.recent.push_back(e);
         while self.recent.len() > self.config.stats_window {

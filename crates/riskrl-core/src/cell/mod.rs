@@ -209,8 +209,6 @@ pub fn check_window(w: [f64; 2], wp: &Waypoints) -> Result<(), String> {
     Ok(())
 }
 
-/// Reads a cell or measures file, refusing it when it is not a regular file or is
-
 #[cfg(test)]
 mod tests {
     use super::*;

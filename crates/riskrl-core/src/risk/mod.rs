@@ -405,6 +405,17 @@ fn grid_cell_of(grid: &crate::cell::Grid, pad: usize, x: usize, y: usize) -> Opt
     (gx < grid.nx && gy < grid.ny).then_some(gy * grid.nx + gx)
 }
 
+/// The workspace-sharing example, built, for the tests that need a real cell.
+#[cfg(test)]
+fn workspace_sharing() -> (crate::cell::Cell, Scene, RiskModel) {
+    use crate::cell::Cell;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/workspace-sharing/cell.yaml");
+    let cell = Cell::load(&path).expect("example");
+    let scene = Scene::build(&cell).expect("scene");
+    let model = RiskModel::new(&cell, &scene).expect("model");
+    (cell, scene, model)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -540,15 +551,4 @@ mod tests {
         assert_eq!(run_frames(6, 1, 7).collect::<Vec<_>>(), vec![6, 0, 1]);
         assert_eq!(frame_runs(2, &|_| true, true), vec![[0, 1]]);
     }
-}
-
-/// The workspace-sharing example, built, for the tests that need a real cell.
-#[cfg(test)]
-fn workspace_sharing() -> (crate::cell::Cell, Scene, RiskModel) {
-    use crate::cell::Cell;
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/workspace-sharing/cell.yaml");
-    let cell = Cell::load(&path).expect("example");
-    let scene = Scene::build(&cell).expect("scene");
-    let model = RiskModel::new(&cell, &scene).expect("model");
-    (cell, scene, model)
 }
