@@ -902,3 +902,102 @@ pub struct CellFile {
     #[serde(default)]
     pub safety_controller: crate::controller::SafetyControllerSpec,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{Preset, SafetyControllerSpec};
+
+    /// A section written as `{}`, and the section left out (its `Default`): both must
+    /// give the defaults the cell-file reference documents, checked by `check`.
+    fn empty_and_default<T: serde::de::DeserializeOwned + Default>(check: impl Fn(&T)) {
+        check(&serde_norway::from_str::<T>("{}").expect("an empty section is valid"));
+        check(&T::default());
+    }
+
+    fn empty<T: serde::de::DeserializeOwned>() -> T {
+        serde_norway::from_str("{}").expect("an empty section is valid")
+    }
+
+    fn physical_barrier(pb: &PhysicalBarrierSpec) {
+        assert_eq!((pb.height_m, pb.max_points, pb.thickness_m), (1.4, 6, 0.05));
+    }
+
+    fn detection_barrier(db: &DetectionBarrierSpec) {
+        assert_eq!((db.response_time_s, db.resolution_m, db.switching_time_s), (0.03, 0.03, 0.0));
+        assert_eq!((db.max_points, db.iso13855), (4, Iso13855Edition::E2010));
+        assert_eq!(db.defaulted, DefaultedDeviceData { response_time: true, resolution: true, switching_time: true });
+    }
+
+    fn tcp_zone(tz: &TcpZoneSpec) {
+        assert_eq!((tz.max_zones, tz.min_speed_ratio), (2, 0.05));
+    }
+
+    #[test]
+    fn empty_and_missing_sections_take_the_documented_defaults() {
+        empty_and_default(|p: &PoseSpec| assert_eq!((p.xyz_m, p.rpy_rad), ([0.0; 3], [0.0; 3])));
+        let t: TrajectorySpec = empty();
+        assert!(t.joints.is_empty() && t.waypoints.is_empty() && t.csv.is_none());
+        assert_eq!((t.interpolation, t.frames), (Interpolation::Linear, 40));
+        empty_and_default(|r: &RiskSpec| {
+            assert_eq!((r.acceptable, &r.matrix), (2, &MatrixSpec::Default));
+            assert_eq!(r.biomechanical_limits, BiomechanicalLimits::Enforce);
+            assert_eq!(r.body_model, "iso-ts-15066");
+            assert!(r.body_overrides.is_empty());
+        });
+        empty_and_default(physical_barrier);
+        empty_and_default(detection_barrier);
+        empty_and_default(tcp_zone);
+        empty_and_default(|m: &MeasureDevices| {
+            assert_eq!(m.max_actions, 16);
+            physical_barrier(&m.physical_barrier);
+            detection_barrier(&m.detection_barrier);
+            tcp_zone(&m.tcp_zone);
+        });
+        empty_and_default(|r: &RewardSpec| {
+            assert_eq!((r.alpha_po, r.cost, r.success_bonus, r.invalid_penalty), (5.0, 0.1, 1.0, 0.1));
+            assert_eq!((r.beta, r.alpha_haa, r.alpha_ct, r.alpha_v), (None, None, None, None));
+        });
+        empty_and_default(|b: &BudgetSpec| {
+            assert_eq!(
+                (b.max_grid_cells, b.max_frames, b.max_surface_points, b.max_mesh_bytes),
+                (4_000_000, 2000, 100_000, 200_000_000)
+            );
+            assert_eq!((b.max_frame_cells, b.max_frame_points), (50_000_000, 20_000_000));
+            assert_eq!((b.max_polygon_points, b.max_links, b.max_waypoints), (1000, 1000, 100_000));
+        });
+        empty_and_default(|c: &SafetyControllerSpec| {
+            assert_eq!(c.preset, Preset::Generic);
+            assert!(c.position_tolerance_m.is_none() && c.speed_tolerance_mps.is_none());
+            assert!(c.min_zone_edge_m.is_none() && c.zone_shapes.is_none() && c.max_zones.is_none());
+            assert!(c.switched_zones.is_none() && c.switch_transition_s.is_none());
+            assert!(c.monitored_points.is_none() && c.elbow_link.is_none() && c.joint_acceleration_rad_s2.is_none());
+        });
+    }
+
+    #[test]
+    fn a_light_curtain_remembers_which_figures_were_given() {
+        let db: DetectionBarrierSpec =
+            serde_norway::from_str("{response_time: 0.05, switching_time: 0.02, max_points: 3, iso13855: 2024}")
+                .expect("valid");
+        assert_eq!((db.response_time_s, db.resolution_m, db.switching_time_s), (0.05, 0.03, 0.02));
+        assert_eq!((db.max_points, db.iso13855), (3, Iso13855Edition::E2024));
+        assert_eq!(db.defaulted, DefaultedDeviceData { response_time: false, resolution: true, switching_time: false });
+        assert!(serde_norway::from_str::<DetectionBarrierSpec>("{resolution: null}").is_err());
+        assert!(serde_norway::from_str::<DetectionBarrierSpec>("{response_tme: 0.05}").is_err());
+        assert!(serde_norway::from_str::<DetectionBarrierSpec>("{iso13855: '2010'}").is_ok());
+    }
+
+    #[test]
+    fn unknown_keys_stay_refused() {
+        assert!(serde_norway::from_str::<PoseSpec>("{xy: [0, 0]}").is_err());
+        assert!(serde_norway::from_str::<TrajectorySpec>("{frame: 1}").is_err());
+        assert!(serde_norway::from_str::<RiskSpec>("{acceptible: 1}").is_err());
+        assert!(serde_norway::from_str::<PhysicalBarrierSpec>("{hieght: 1.0}").is_err());
+        assert!(serde_norway::from_str::<TcpZoneSpec>("{max_zone: 1}").is_err());
+        assert!(serde_norway::from_str::<MeasureDevices>("{max_action: 1}").is_err());
+        assert!(serde_norway::from_str::<RewardSpec>("{alpha: 1.0}").is_err());
+        assert!(serde_norway::from_str::<BudgetSpec>("{max_cells: 1}").is_err());
+        assert!(serde_norway::from_str::<SafetyControllerSpec>("{presets: generic}").is_err());
+    }
+}
