@@ -72,11 +72,11 @@ pub struct GridSpec {
 
 /// A pose given as translation (m) and roll-pitch-yaw (rad), URDF convention.
 #[derive(Debug, Clone, Copy, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct PoseSpec {
-    #[serde(default, rename = "xyz")]
+    #[serde(rename = "xyz")]
     pub xyz_m: [f64; 3],
-    #[serde(default, rename = "rpy")]
+    #[serde(rename = "rpy")]
     pub rpy_rad: [f64; 3],
 }
 
@@ -218,27 +218,31 @@ pub enum Interpolation {
     Cubic,
 }
 
-/// `trajectory` block as written.
+/// `trajectory` block as written. The block itself is required; each of its keys
+/// has a default (an empty one names no motion and is refused when validated).
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct TrajectorySpec {
     /// Joint names in column order. Optional with `csv`, whose header names them.
-    #[serde(default)]
     pub joints: Vec<String>,
     /// Rows `[time, q1..qn]`.
-    #[serde(default)]
     pub waypoints: Vec<Vec<f64>>,
     /// Alternative to `waypoints`: a CSV file with a header `time,<joint>,...`.
-    #[serde(default)]
     pub csv: Option<PathBuf>,
-    #[serde(default)]
     pub interpolation: Interpolation,
-    #[serde(default = "default_frames")]
     pub frames: usize,
 }
 
-fn default_frames() -> usize {
-    40
+impl Default for TrajectorySpec {
+    fn default() -> Self {
+        TrajectorySpec {
+            joints: Vec::new(),
+            waypoints: Vec::new(),
+            csv: None,
+            interpolation: Interpolation::default(),
+            frames: 40,
+        }
+    }
 }
 
 /// A cuboid component, m.
@@ -436,21 +440,16 @@ impl<'de> Deserialize<'de> for MatrixSpec {
 
 /// `risk` block.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct RiskSpec {
     /// Highest acceptable risk level, 0..5.
-    #[serde(default = "default_acceptable")]
     pub acceptable: u8,
-    #[serde(default = "default_matrix")]
     pub matrix: MatrixSpec,
     /// Whether the body model's permissible speeds are limits (`enforce`) or one
     /// factor among four (`matrix`).
-    #[serde(default)]
     pub biomechanical_limits: BiomechanicalLimits,
-    #[serde(default = "default_body_model")]
     pub body_model: String,
     /// Per-region changes to the body model, keyed by region id (`hand`, ...).
-    #[serde(default)]
     pub body_overrides: BTreeMap<String, RegionOverride>,
 }
 
@@ -474,16 +473,6 @@ impl BiomechanicalLimits {
             BiomechanicalLimits::Matrix => "matrix",
         }
     }
-}
-
-fn default_acceptable() -> u8 {
-    2
-}
-fn default_matrix() -> MatrixSpec {
-    MatrixSpec::Default
-}
-fn default_body_model() -> String {
-    "iso-ts-15066".into()
 }
 
 impl RiskSpec {
@@ -523,10 +512,10 @@ impl RiskSpec {
 impl Default for RiskSpec {
     fn default() -> Self {
         RiskSpec {
-            acceptable: default_acceptable(),
-            matrix: default_matrix(),
+            acceptable: 2,
+            matrix: MatrixSpec::Default,
             biomechanical_limits: BiomechanicalLimits::default(),
-            body_model: default_body_model(),
+            body_model: "iso-ts-15066".into(),
             body_overrides: BTreeMap::new(),
         }
     }
@@ -534,27 +523,17 @@ impl Default for RiskSpec {
 
 /// Physical barrier (fence) devices the proposer may place.
 #[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct PhysicalBarrierSpec {
-    #[serde(default = "d_pb_height", rename = "height")]
+    #[serde(rename = "height")]
     pub height_m: f64,
-    #[serde(default = "d_pb_points")]
     pub max_points: usize,
-    #[serde(default = "d_pb_thickness", rename = "thickness")]
+    #[serde(rename = "thickness")]
     pub thickness_m: f64,
-}
-fn d_pb_height() -> f64 {
-    1.4
-}
-fn d_pb_points() -> usize {
-    6
-}
-fn d_pb_thickness() -> f64 {
-    0.05
 }
 impl Default for PhysicalBarrierSpec {
     fn default() -> Self {
-        PhysicalBarrierSpec { height_m: d_pb_height(), max_points: d_pb_points(), thickness_m: d_pb_thickness() }
+        PhysicalBarrierSpec { height_m: 1.4, max_points: 6, thickness_m: 0.05 }
     }
 }
 
@@ -590,20 +569,34 @@ impl DefaultedDeviceData {
     }
 }
 
-/// `measures.detection_barrier` as written: which figures are given is remembered.
+/// `measures.detection_barrier` as written: which figures are given is remembered
+/// (`None`: left out, [`DetectionBarrierSpec::default`]'s figure stands in).
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 struct DetectionBarrierRepr {
-    #[serde(default, rename = "response_time", deserialize_with = "given")]
+    #[serde(rename = "response_time", deserialize_with = "given")]
     response_time_s: Option<f64>,
-    #[serde(default, rename = "resolution", deserialize_with = "given")]
+    #[serde(rename = "resolution", deserialize_with = "given")]
     resolution_m: Option<f64>,
-    #[serde(default, rename = "switching_time", deserialize_with = "given")]
+    #[serde(rename = "switching_time", deserialize_with = "given")]
     switching_time_s: Option<f64>,
-    #[serde(default = "d_db_points")]
     max_points: usize,
-    #[serde(default = "d_db_edition", deserialize_with = "edition_from_yaml")]
+    #[serde(deserialize_with = "edition_from_yaml")]
     iso13855: Iso13855Edition,
+}
+
+impl Default for DetectionBarrierRepr {
+    /// Nothing given: [`DetectionBarrierSpec::default`], every device figure defaulted.
+    fn default() -> Self {
+        let d = DetectionBarrierSpec::default();
+        DetectionBarrierRepr {
+            response_time_s: None,
+            resolution_m: None,
+            switching_time_s: None,
+            max_points: d.max_points,
+            iso13855: d.iso13855,
+        }
+    }
 }
 
 /// A figure that is given: a number (not `null`), remembered as given.
@@ -629,18 +622,6 @@ impl From<DetectionBarrierRepr> for DetectionBarrierSpec {
     }
 }
 
-fn d_db_response() -> f64 {
-    0.03
-}
-fn d_db_resolution() -> f64 {
-    0.03
-}
-fn d_db_points() -> usize {
-    4
-}
-fn d_db_edition() -> Iso13855Edition {
-    Iso13855Edition::E2010
-}
 /// YAML reads an unquoted 2010 as a number: take the year either way.
 fn edition_from_yaml<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Iso13855Edition, D::Error> {
     #[derive(Deserialize)]
@@ -659,11 +640,11 @@ fn edition_from_yaml<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Iso13855E
 impl Default for DetectionBarrierSpec {
     fn default() -> Self {
         DetectionBarrierSpec {
-            response_time_s: d_db_response(),
-            resolution_m: d_db_resolution(),
+            response_time_s: 0.03,
+            resolution_m: 0.03,
             switching_time_s: 0.0,
-            max_points: d_db_points(),
-            iso13855: d_db_edition(),
+            max_points: 4,
+            iso13855: Iso13855Edition::E2010,
             defaulted: DefaultedDeviceData { response_time: true, resolution: true, switching_time: true },
         }
     }
@@ -671,49 +652,34 @@ impl Default for DetectionBarrierSpec {
 
 /// TCP speed-monitoring zones.
 #[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct TcpZoneSpec {
-    #[serde(default = "d_tz_zones")]
     pub max_zones: usize,
-    #[serde(default = "d_tz_ratio")]
+    /// A zone's limit is searched down to this share of the fastest programmed speed in
+    /// it. The default 0.05: with a controller's speed tolerance of 50 mm/s on top of
+    /// the limit, the clamping limits of the hand (about 0.15 m/s) need limits near
+    /// 0.1 m/s, under a tenth of a typical programmed 1.2 m/s.
     pub min_speed_ratio: f64,
-}
-fn d_tz_zones() -> usize {
-    2
-}
-/// A zone's limit is searched down to this share of the fastest programmed speed in it:
-/// with a controller's speed tolerance of 50 mm/s on top of the limit, the clamping
-/// limits of the hand (about 0.15 m/s) need limits near 0.1 m/s, under a tenth of a
-/// typical programmed 1.2 m/s.
-fn d_tz_ratio() -> f64 {
-    0.05
 }
 impl Default for TcpZoneSpec {
     fn default() -> Self {
-        TcpZoneSpec { max_zones: d_tz_zones(), min_speed_ratio: d_tz_ratio() }
+        TcpZoneSpec { max_zones: 2, min_speed_ratio: 0.05 }
     }
 }
 
 /// `measures` block: what the proposer may use.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct MeasureDevices {
-    #[serde(default = "d_max_actions")]
     pub max_actions: usize,
-    #[serde(default)]
     pub physical_barrier: PhysicalBarrierSpec,
-    #[serde(default)]
     pub detection_barrier: DetectionBarrierSpec,
-    #[serde(default)]
     pub tcp_zone: TcpZoneSpec,
-}
-fn d_max_actions() -> usize {
-    16
 }
 impl Default for MeasureDevices {
     fn default() -> Self {
         MeasureDevices {
-            max_actions: d_max_actions(),
+            max_actions: 16,
             physical_barrier: PhysicalBarrierSpec::default(),
             detection_barrier: DetectionBarrierSpec::default(),
             tcp_zone: TcpZoneSpec::default(),
@@ -724,27 +690,19 @@ impl Default for MeasureDevices {
 /// Reward coefficients of the decision process (README "The decision process";
 /// docs/training.md, "The reward").
 #[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct RewardSpec {
     /// Weight of the probability of contact removed, relative to the baseline's.
-    #[serde(default = "d_alpha_po")]
     pub alpha_po: f64,
     /// Weight of the user's cost added (`cost:` of the cell, `crate::cost`).
-    #[serde(default = "d_reward_cost")]
     pub cost: f64,
-    #[serde(default = "d_success_bonus")]
     pub success_bonus: f64,
-    #[serde(default = "d_invalid_penalty")]
     pub invalid_penalty: f64,
     /// The reward's keys before its cost-priced form (schema 1 as first documented):
     /// read so that such files still load, not used; the cell warns about each.
-    #[serde(default)]
     pub beta: Option<f64>,
-    #[serde(default)]
     pub alpha_haa: Option<f64>,
-    #[serde(default)]
     pub alpha_ct: Option<f64>,
-    #[serde(default)]
     pub alpha_v: Option<f64>,
 }
 
@@ -768,25 +726,13 @@ impl RewardSpec {
         .collect()
     }
 }
-fn d_alpha_po() -> f64 {
-    5.0
-}
-fn d_reward_cost() -> f64 {
-    0.1
-}
-fn d_success_bonus() -> f64 {
-    1.0
-}
-fn d_invalid_penalty() -> f64 {
-    0.1
-}
 impl Default for RewardSpec {
     fn default() -> Self {
         RewardSpec {
-            alpha_po: d_alpha_po(),
-            cost: d_reward_cost(),
-            success_bonus: d_success_bonus(),
-            invalid_penalty: d_invalid_penalty(),
+            alpha_po: 5.0,
+            cost: 0.1,
+            success_bonus: 1.0,
+            invalid_penalty: 0.1,
             beta: None,
             alpha_haa: None,
             alpha_ct: None,
@@ -801,72 +747,36 @@ pub const MAX_REWARD_COEFFICIENT: f64 = 1e3;
 
 /// Resource budget: a cell file from someone else must not exhaust the machine.
 #[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct BudgetSpec {
-    #[serde(default = "d_cells")]
     pub max_grid_cells: usize,
-    #[serde(default = "d_frames")]
     pub max_frames: usize,
-    #[serde(default = "d_points")]
     pub max_surface_points: usize,
-    #[serde(default = "d_mesh_bytes")]
     pub max_mesh_bytes: u64,
     /// Frames × grid cells: the per-frame grids the scene keeps.
-    #[serde(default = "d_frame_cells")]
     pub max_frame_cells: usize,
     /// Frames × surface points: the per-frame point positions and speeds.
-    #[serde(default = "d_frame_points")]
     pub max_frame_points: usize,
     /// Corners of one polygon (areas, components, access zones).
-    #[serde(default = "d_polygon_points")]
     pub max_polygon_points: usize,
     /// Links of the URDF, and joints: checked before anything is built per link.
-    #[serde(default = "d_links")]
     pub max_links: usize,
     /// Rows of the trajectory (inline waypoints or CSV rows).
-    #[serde(default = "d_waypoints")]
     pub max_waypoints: usize,
-}
-fn d_cells() -> usize {
-    4_000_000
-}
-fn d_frames() -> usize {
-    2000
-}
-fn d_points() -> usize {
-    100_000
-}
-fn d_mesh_bytes() -> u64 {
-    200_000_000
-}
-fn d_frame_cells() -> usize {
-    50_000_000
-}
-fn d_frame_points() -> usize {
-    20_000_000
-}
-fn d_polygon_points() -> usize {
-    1000
-}
-fn d_links() -> usize {
-    1000
-}
-/// A robot program sampled every 4 ms (a 250 Hz controller) for 400 s.
-fn d_waypoints() -> usize {
-    100_000
 }
 impl Default for BudgetSpec {
     fn default() -> Self {
         BudgetSpec {
-            max_grid_cells: d_cells(),
-            max_frames: d_frames(),
-            max_surface_points: d_points(),
-            max_mesh_bytes: d_mesh_bytes(),
-            max_frame_cells: d_frame_cells(),
-            max_frame_points: d_frame_points(),
-            max_polygon_points: d_polygon_points(),
-            max_links: d_links(),
-            max_waypoints: d_waypoints(),
+            max_grid_cells: 4_000_000,
+            max_frames: 2000,
+            max_surface_points: 100_000,
+            max_mesh_bytes: 200_000_000,
+            max_frame_cells: 50_000_000,
+            max_frame_points: 20_000_000,
+            max_polygon_points: 1000,
+            max_links: 1000,
+            // A robot program sampled every 4 ms (a 250 Hz controller) for 400 s.
+            max_waypoints: 100_000,
         }
     }
 }
@@ -915,10 +825,6 @@ mod tests {
         check(&T::default());
     }
 
-    fn empty<T: serde::de::DeserializeOwned>() -> T {
-        serde_norway::from_str("{}").expect("an empty section is valid")
-    }
-
     fn physical_barrier(pb: &PhysicalBarrierSpec) {
         assert_eq!((pb.height_m, pb.max_points, pb.thickness_m), (1.4, 6, 0.05));
     }
@@ -936,9 +842,10 @@ mod tests {
     #[test]
     fn empty_and_missing_sections_take_the_documented_defaults() {
         empty_and_default(|p: &PoseSpec| assert_eq!((p.xyz_m, p.rpy_rad), ([0.0; 3], [0.0; 3])));
-        let t: TrajectorySpec = empty();
-        assert!(t.joints.is_empty() && t.waypoints.is_empty() && t.csv.is_none());
-        assert_eq!((t.interpolation, t.frames), (Interpolation::Linear, 40));
+        empty_and_default(|t: &TrajectorySpec| {
+            assert!(t.joints.is_empty() && t.waypoints.is_empty() && t.csv.is_none());
+            assert_eq!((t.interpolation, t.frames), (Interpolation::Linear, 40));
+        });
         empty_and_default(|r: &RiskSpec| {
             assert_eq!((r.acceptable, &r.matrix), (2, &MatrixSpec::Default));
             assert_eq!(r.biomechanical_limits, BiomechanicalLimits::Enforce);
