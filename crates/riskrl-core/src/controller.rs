@@ -85,34 +85,28 @@ impl MonitoredPoint {
 
 /// The `safety_controller:` section as written: a preset and any figure overridden.
 #[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SafetyControllerSpec {
-    #[serde(default)]
     pub preset: Preset,
     /// m
-    #[serde(default, rename = "position_tolerance")]
+    #[serde(rename = "position_tolerance")]
     pub position_tolerance_m: Option<f64>,
     /// m/s
-    #[serde(default, rename = "speed_tolerance")]
+    #[serde(rename = "speed_tolerance")]
     pub speed_tolerance_mps: Option<f64>,
     /// m
-    #[serde(default, rename = "min_zone_edge")]
+    #[serde(rename = "min_zone_edge")]
     pub min_zone_edge_m: Option<f64>,
-    #[serde(default)]
     pub zone_shapes: Option<Vec<ZoneShape>>,
-    #[serde(default)]
     pub max_zones: Option<usize>,
-    #[serde(default)]
     pub switched_zones: Option<SwitchedZones>,
     /// s
-    #[serde(default, rename = "switch_transition_time")]
+    #[serde(rename = "switch_transition_time")]
     pub switch_transition_s: Option<f64>,
-    #[serde(default)]
     pub monitored_points: Option<Vec<MonitoredPoint>>,
-    #[serde(default)]
     pub elbow_link: Option<String>,
     /// rad/s²
-    #[serde(default, rename = "joint_acceleration")]
+    #[serde(rename = "joint_acceleration")]
     pub joint_acceleration_rad_s2: Option<f64>,
 }
 
