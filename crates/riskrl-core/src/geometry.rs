@@ -137,31 +137,6 @@ pub fn point_segment_distance(p: FloorPoint, a: FloorPoint, b: FloorPoint) -> f6
     (q[0] * q[0] + q[1] * q[1]).sqrt()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn square_is_simple_bowtie_is_not() {
-        let sq = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
-        assert_eq!(polygon_defect(&sq), None);
-        assert!((polygon_area(&sq) - 1.0).abs() < 1e-12);
-        let bowtie = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
-        assert!(polygon_defect(&bowtie).unwrap().contains("cross"));
-        assert!(polygon_defect(&sq[..2]).unwrap().contains("at least 3"));
-        let spike = [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
-        assert!(polygon_defect(&spike).is_some());
-    }
-
-    #[test]
-    fn inside_test() {
-        let tri = [[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]];
-        assert!(point_in_polygon([0.5, 0.5], &tri));
-        assert!(!point_in_polygon([1.5, 1.5], &tri));
-        assert!((point_segment_distance([0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
-    }
-}
-
 /// Triangles (index triples) covering a simple polygon, by ear clipping. O(n²), for
 /// the handful of corners a floor polygon has.
 pub fn triangulate_polygon(poly: &[FloorPoint]) -> Vec<[usize; 3]> {
@@ -194,6 +169,31 @@ pub fn triangulate_polygon(poly: &[FloorPoint]) -> Vec<[usize; 3]> {
         out.push([idx[0], idx[1], idx[2]]);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_is_simple_bowtie_is_not() {
+        let sq = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        assert_eq!(polygon_defect(&sq), None);
+        assert!((polygon_area(&sq) - 1.0).abs() < 1e-12);
+        let bowtie = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
+        assert!(polygon_defect(&bowtie).unwrap().contains("cross"));
+        assert!(polygon_defect(&sq[..2]).unwrap().contains("at least 3"));
+        let spike = [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
+        assert!(polygon_defect(&spike).is_some());
+    }
+
+    #[test]
+    fn inside_test() {
+        let tri = [[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]];
+        assert!(point_in_polygon([0.5, 0.5], &tri));
+        assert!(!point_in_polygon([1.5, 1.5], &tri));
+        assert!((point_segment_distance([0.0, 1.0], [-1.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
+    }
 }
 
 #[cfg(test)]

@@ -184,44 +184,6 @@ pub fn component_footprint(grid: &Grid, components: &[Component]) -> BitGrid {
     wc
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::cell::{BoxSpec, CylinderSpec};
-
-    fn grid() -> Grid {
-        Grid { origin_m: [0.0, 0.0], cell_m: 0.1, nx: 10, ny: 10 }
-    }
-
-    #[test]
-    fn box_on_cell_boundaries_claims_exactly_its_cells() {
-        let c = Component {
-            name: "t".into(),
-            shape: ComponentShape::Cuboid(BoxSpec { min_m: [0.2, 0.2, 0.0], max_m: [0.5, 0.4, 1.0] }),
-        };
-        let mut g = BitGrid::for_grid(&grid());
-        rasterize_component(&grid(), &c, &mut g);
-        assert_eq!(g.count(), 3 * 2);
-        assert!(g.get(2, 2) && g.get(4, 3) && !g.get(5, 3) && !g.get(1, 2));
-    }
-
-    #[test]
-    fn cylinder_and_polygon_areas_are_plausible() {
-        let c = Component {
-            name: "p".into(),
-            shape: ComponentShape::Cylinder(CylinderSpec { center_m: [0.5, 0.5], radius_m: 0.2, height_m: 1.0 }),
-        };
-        let mut g = BitGrid::for_grid(&grid());
-        rasterize_component(&grid(), &c, &mut g);
-        // π·0.2² = 0.126 m² = 12.6 cells; the conservative cover adds the rim.
-        assert!(g.count() >= 13 && g.count() <= 24, "{}", g.count());
-        let mut a = BitGrid::for_grid(&grid());
-        rasterize_polygon_centers(&grid(), &[[0.0, 0.0], [1.0, 0.0], [1.0, 0.5]], &mut a);
-        assert!((a.count() as f64 - 25.0).abs() <= 5.0, "{}", a.count());
-        assert_eq!(a.iter_set().count(), a.count());
-    }
-}
-
 /// Bits of a grid with every row starting on a word of its own, so that a row moves
 /// along x by word shifts: what dilating by a disc needs. Rows are `row_words` words,
 /// bit `x % 64` of word `x / 64`; bits past `nx` stay clear.
@@ -354,55 +316,6 @@ fn or_shifted(dst: &mut [u64], src: &[u64], s: usize, up: bool) {
     }
 }
 
-#[cfg(test)]
-mod dilation_tests {
-    use super::*;
-
-    /// Disc dilations against the definition, cell by cell: grids one word and three
-    /// words wide (seeds on the word boundaries), discs from a point to 8 cells across.
-    #[test]
-    fn disc_dilation_matches_brute_force() {
-        for (nx, ny, seeds) in [
-            (13usize, 9usize, vec![(0usize, 0usize), (7, 3), (12, 8), (5, 7)]),
-            (150, 7, vec![(0, 0), (63, 3), (64, 3), (127, 6), (128, 1), (149, 2), (100, 0)]),
-        ] {
-            let mut g = RowBits::default();
-            g.reset(nx, ny);
-            for &(x, y) in &seeds {
-                g.set(x, y);
-            }
-            for r2 in [0.0f64, 2.0, 2.25, 6.25, 20.0, 70.0] {
-                let within = |d2: usize| (d2 as f64) <= r2;
-                let (mut spread, mut out) = (RowBits::default(), RowBits::default());
-                g.dilate_disc(9, &within, &mut spread, &mut out);
-                let mut set = 0;
-                for y in 0..ny {
-                    for x in 0..nx {
-                        let expect = seeds.iter().any(|&(sx, sy)| {
-                            let (dx, dy) = (sx.abs_diff(x), sy.abs_diff(y));
-                            (dx * dx + dy * dy) as f64 <= r2
-                        });
-                        assert_eq!(out.get(x, y), expect, "{nx} × {ny}, r² {r2}, ({x}, {y})");
-                        set += expect as usize;
-                    }
-                }
-                // Nothing set past the grid's edge.
-                assert_eq!(out.words.iter().map(|w| w.count_ones() as usize).sum::<usize>(), set);
-            }
-        }
-    }
-
-    #[test]
-    fn inverting_leaves_the_row_tails_clear() {
-        let mut g = RowBits::default();
-        g.reset(70, 3);
-        g.set(69, 2);
-        g.invert();
-        assert!(!g.get(69, 2) && g.get(0, 0) && g.get(68, 2));
-        assert_eq!(g.words.iter().map(|w| w.count_ones() as usize).sum::<usize>(), 70 * 3 - 1);
-    }
-}
-
 /// Cells a floor segment passes through, as a 4-connected supercover: where the
 /// segment crosses a cell corner exactly, both side cells are taken, so nothing can
 /// slip through diagonally. Parts outside the grid are skipped.
@@ -449,6 +362,93 @@ pub fn rasterize_segment_supercover(grid: &Grid, a: FloorPoint, b: FloorPoint, o
         if x == xe && y == ye {
             break;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cell::{BoxSpec, CylinderSpec};
+
+    fn grid() -> Grid {
+        Grid { origin_m: [0.0, 0.0], cell_m: 0.1, nx: 10, ny: 10 }
+    }
+
+    #[test]
+    fn box_on_cell_boundaries_claims_exactly_its_cells() {
+        let c = Component {
+            name: "t".into(),
+            shape: ComponentShape::Cuboid(BoxSpec { min_m: [0.2, 0.2, 0.0], max_m: [0.5, 0.4, 1.0] }),
+        };
+        let mut g = BitGrid::for_grid(&grid());
+        rasterize_component(&grid(), &c, &mut g);
+        assert_eq!(g.count(), 3 * 2);
+        assert!(g.get(2, 2) && g.get(4, 3) && !g.get(5, 3) && !g.get(1, 2));
+    }
+
+    #[test]
+    fn cylinder_and_polygon_areas_are_plausible() {
+        let c = Component {
+            name: "p".into(),
+            shape: ComponentShape::Cylinder(CylinderSpec { center_m: [0.5, 0.5], radius_m: 0.2, height_m: 1.0 }),
+        };
+        let mut g = BitGrid::for_grid(&grid());
+        rasterize_component(&grid(), &c, &mut g);
+        // π·0.2² = 0.126 m² = 12.6 cells; the conservative cover adds the rim.
+        assert!(g.count() >= 13 && g.count() <= 24, "{}", g.count());
+        let mut a = BitGrid::for_grid(&grid());
+        rasterize_polygon_centers(&grid(), &[[0.0, 0.0], [1.0, 0.0], [1.0, 0.5]], &mut a);
+        assert!((a.count() as f64 - 25.0).abs() <= 5.0, "{}", a.count());
+        assert_eq!(a.iter_set().count(), a.count());
+    }
+}
+
+#[cfg(test)]
+mod dilation_tests {
+    use super::*;
+
+    /// Disc dilations against the definition, cell by cell: grids one word and three
+    /// words wide (seeds on the word boundaries), discs from a point to 8 cells across.
+    #[test]
+    fn disc_dilation_matches_brute_force() {
+        for (nx, ny, seeds) in [
+            (13usize, 9usize, vec![(0usize, 0usize), (7, 3), (12, 8), (5, 7)]),
+            (150, 7, vec![(0, 0), (63, 3), (64, 3), (127, 6), (128, 1), (149, 2), (100, 0)]),
+        ] {
+            let mut g = RowBits::default();
+            g.reset(nx, ny);
+            for &(x, y) in &seeds {
+                g.set(x, y);
+            }
+            for r2 in [0.0f64, 2.0, 2.25, 6.25, 20.0, 70.0] {
+                let within = |d2: usize| (d2 as f64) <= r2;
+                let (mut spread, mut out) = (RowBits::default(), RowBits::default());
+                g.dilate_disc(9, &within, &mut spread, &mut out);
+                let mut set = 0;
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let expect = seeds.iter().any(|&(sx, sy)| {
+                            let (dx, dy) = (sx.abs_diff(x), sy.abs_diff(y));
+                            (dx * dx + dy * dy) as f64 <= r2
+                        });
+                        assert_eq!(out.get(x, y), expect, "{nx} × {ny}, r² {r2}, ({x}, {y})");
+                        set += expect as usize;
+                    }
+                }
+                // Nothing set past the grid's edge.
+                assert_eq!(out.words.iter().map(|w| w.count_ones() as usize).sum::<usize>(), set);
+            }
+        }
+    }
+
+    #[test]
+    fn inverting_leaves_the_row_tails_clear() {
+        let mut g = RowBits::default();
+        g.reset(70, 3);
+        g.set(69, 2);
+        g.invert();
+        assert!(!g.get(69, 2) && g.get(0, 0) && g.get(68, 2));
+        assert_eq!(g.words.iter().map(|w| w.count_ones() as usize).sum::<usize>(), 70 * 3 - 1);
     }
 }
 

@@ -401,6 +401,136 @@ impl fmt::Display for LimitsError {
 
 impl std::error::Error for LimitsError {}
 
+/// `riskrl limits --json`, robot part (SI units).
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotMasses {
+    pub moving_mass: f64,
+    pub payload: f64,
+    pub effective_mass: f64,
+    pub contact_area: f64,
+}
+
+/// One row of the permissible-speed table.
+#[derive(Debug, Clone, Serialize)]
+pub struct RegionSpeeds {
+    pub id: BodyRegion,
+    /// False for skull/forehead and face: the assessment permits no contact with them at
+    /// any speed, whatever the speeds below (the body model's values) say.
+    pub contact_permitted: bool,
+    /// `null` where transient contact is not permissible.
+    pub transient_mps: Option<f64>,
+    pub quasi_static_mps: f64,
+    /// What sets the quasi-static (clamping) speed, the binding case.
+    pub governed_by: Governing,
+    /// What sets the transient speed (`null` with it).
+    pub transient_governed_by: Option<Governing>,
+}
+
+/// The whole `limits` speed document.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpeedLimits {
+    pub robot: RobotMasses,
+    pub regions: Vec<RegionSpeeds>,
+}
+
+/// Permissible speeds of every region for a robot.
+pub fn speed_limits(
+    body: &BodyModel,
+    moving_mass_kg: f64,
+    payload_kg: f64,
+    contact_area_m2: f64,
+) -> Result<SpeedLimits, LimitsError> {
+    let m_r = effective_robot_mass_kg(moving_mass_kg, payload_kg)?;
+    let mut regions = Vec::with_capacity(12);
+    for r in BodyRegion::ALL {
+        let p = permissible_speed(body.get(r), m_r, contact_area_m2)?;
+        regions.push(RegionSpeeds {
+            id: r,
+            contact_permitted: r.contact_permitted(),
+            transient_mps: p.transient_mps,
+            quasi_static_mps: p.quasi_static_mps,
+            governed_by: p.quasi_static_governed_by,
+            transient_governed_by: p.transient_governed_by,
+        });
+    }
+    Ok(SpeedLimits {
+        robot: RobotMasses {
+            moving_mass: moving_mass_kg,
+            payload: payload_kg,
+            effective_mass: m_r,
+            contact_area: contact_area_m2,
+        },
+        regions,
+    })
+}
+
+/// The permissible-speed table for people.
+pub fn render_speed_limits(s: &SpeedLimits, body: &BodyModel) -> String {
+    use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+    let mut t = Table::new();
+    t.load_style(UTF8_FULL_CONDENSED).set_header(vec![
+        "region",
+        "body region",
+        "F_s (N)",
+        "p_s (N/cm²)",
+        "transient (m/s)",
+        "quasi-static (m/s)",
+        "governed by",
+    ]);
+    let name = |g: Governing| match g {
+        Governing::Force => "force",
+        Governing::Pressure => "pressure",
+    };
+    for r in &s.regions {
+        let l = body.get(r.id);
+        // The assessment permits no contact with the head at any speed, so speeds the
+        // body model's values would give are not printed for it: they would read as limits.
+        let (transient, clamping, governed) = if r.id.contact_permitted() {
+            (
+                r.transient_mps.map(|v| format!("{v:.3}")).unwrap_or_else(|| "not permissible".into()),
+                format!("{:.3}", r.quasi_static_mps),
+                match r.transient_governed_by {
+                    Some(tg) => format!("{} (transient), {} (clamping)", name(tg), name(r.governed_by)),
+                    None => format!("{} (clamping)", name(r.governed_by)),
+                },
+            )
+        } else {
+            let none = NO_CONTACT_PERMITTED.to_string();
+            (none.clone(), none, "–".to_string())
+        };
+        t.add_row(vec![
+            r.id.id().to_string(),
+            r.id.label().to_string(),
+            format!("{:.0}", l.quasi_static_force_n()),
+            format!("{:.0}", l.quasi_static_pressure_n_per_cm2()),
+            transient,
+            clamping,
+            governed,
+        ]);
+    }
+    format!(
+        "Robot: M = {:.3} kg, m_L = {:.3} kg, m_R = M/2 + m_L = {:.3} kg, contact area {:.2} cm²\n{t}\n\
+         Limits from ISO/TS 15066:2016 Annex A (Tables A.2, A.3) as reproduced by public sources: check them against your licensed copy.\n",
+        s.robot.moving_mass,
+        s.robot.payload,
+        s.robot.effective_mass,
+        s.robot.contact_area * 1e4
+    )
+}
+
+/// The ISO 13855 result for people.
+pub fn render_min_distance(d: &MinimumDistance, stop_time_s: f64, resolution_m: f64) -> String {
+    format!(
+        "ISO 13855:{} minimum distance for T = {stop_time_s} s, d = {:.1} mm:\n  K = {:.0} mm/s, C = {:.0} mm\n  S = {:.1} mm ({:.4} m)\n",
+        d.edition,
+        resolution_m * 1e3,
+        d.k_mps * 1e3,
+        d.c_m * 1e3,
+        d.min_distance_m * 1e3,
+        d.min_distance_m
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -702,134 +832,4 @@ mod tests {
             assert!(json.get(key).is_some(), "missing {key}");
         }
     }
-}
-
-/// `riskrl limits --json`, robot part (SI units).
-#[derive(Debug, Clone, Serialize)]
-pub struct RobotMasses {
-    pub moving_mass: f64,
-    pub payload: f64,
-    pub effective_mass: f64,
-    pub contact_area: f64,
-}
-
-/// One row of the permissible-speed table.
-#[derive(Debug, Clone, Serialize)]
-pub struct RegionSpeeds {
-    pub id: BodyRegion,
-    /// False for skull/forehead and face: the assessment permits no contact with them at
-    /// any speed, whatever the speeds below (the body model's values) say.
-    pub contact_permitted: bool,
-    /// `null` where transient contact is not permissible.
-    pub transient_mps: Option<f64>,
-    pub quasi_static_mps: f64,
-    /// What sets the quasi-static (clamping) speed, the binding case.
-    pub governed_by: Governing,
-    /// What sets the transient speed (`null` with it).
-    pub transient_governed_by: Option<Governing>,
-}
-
-/// The whole `limits` speed document.
-#[derive(Debug, Clone, Serialize)]
-pub struct SpeedLimits {
-    pub robot: RobotMasses,
-    pub regions: Vec<RegionSpeeds>,
-}
-
-/// Permissible speeds of every region for a robot.
-pub fn speed_limits(
-    body: &BodyModel,
-    moving_mass_kg: f64,
-    payload_kg: f64,
-    contact_area_m2: f64,
-) -> Result<SpeedLimits, LimitsError> {
-    let m_r = effective_robot_mass_kg(moving_mass_kg, payload_kg)?;
-    let mut regions = Vec::with_capacity(12);
-    for r in BodyRegion::ALL {
-        let p = permissible_speed(body.get(r), m_r, contact_area_m2)?;
-        regions.push(RegionSpeeds {
-            id: r,
-            contact_permitted: r.contact_permitted(),
-            transient_mps: p.transient_mps,
-            quasi_static_mps: p.quasi_static_mps,
-            governed_by: p.quasi_static_governed_by,
-            transient_governed_by: p.transient_governed_by,
-        });
-    }
-    Ok(SpeedLimits {
-        robot: RobotMasses {
-            moving_mass: moving_mass_kg,
-            payload: payload_kg,
-            effective_mass: m_r,
-            contact_area: contact_area_m2,
-        },
-        regions,
-    })
-}
-
-/// The permissible-speed table for people.
-pub fn render_speed_limits(s: &SpeedLimits, body: &BodyModel) -> String {
-    use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
-    let mut t = Table::new();
-    t.load_style(UTF8_FULL_CONDENSED).set_header(vec![
-        "region",
-        "body region",
-        "F_s (N)",
-        "p_s (N/cm²)",
-        "transient (m/s)",
-        "quasi-static (m/s)",
-        "governed by",
-    ]);
-    let name = |g: Governing| match g {
-        Governing::Force => "force",
-        Governing::Pressure => "pressure",
-    };
-    for r in &s.regions {
-        let l = body.get(r.id);
-        // The assessment permits no contact with the head at any speed, so speeds the
-        // body model's values would give are not printed for it: they would read as limits.
-        let (transient, clamping, governed) = if r.id.contact_permitted() {
-            (
-                r.transient_mps.map(|v| format!("{v:.3}")).unwrap_or_else(|| "not permissible".into()),
-                format!("{:.3}", r.quasi_static_mps),
-                match r.transient_governed_by {
-                    Some(tg) => format!("{} (transient), {} (clamping)", name(tg), name(r.governed_by)),
-                    None => format!("{} (clamping)", name(r.governed_by)),
-                },
-            )
-        } else {
-            let none = NO_CONTACT_PERMITTED.to_string();
-            (none.clone(), none, "–".to_string())
-        };
-        t.add_row(vec![
-            r.id.id().to_string(),
-            r.id.label().to_string(),
-            format!("{:.0}", l.quasi_static_force_n()),
-            format!("{:.0}", l.quasi_static_pressure_n_per_cm2()),
-            transient,
-            clamping,
-            governed,
-        ]);
-    }
-    format!(
-        "Robot: M = {:.3} kg, m_L = {:.3} kg, m_R = M/2 + m_L = {:.3} kg, contact area {:.2} cm²\n{t}\n\
-         Limits from ISO/TS 15066:2016 Annex A (Tables A.2, A.3) as reproduced by public sources: check them against your licensed copy.\n",
-        s.robot.moving_mass,
-        s.robot.payload,
-        s.robot.effective_mass,
-        s.robot.contact_area * 1e4
-    )
-}
-
-/// The ISO 13855 result for people.
-pub fn render_min_distance(d: &MinimumDistance, stop_time_s: f64, resolution_m: f64) -> String {
-    format!(
-        "ISO 13855:{} minimum distance for T = {stop_time_s} s, d = {:.1} mm:\n  K = {:.0} mm/s, C = {:.0} mm\n  S = {:.1} mm ({:.4} m)\n",
-        d.edition,
-        resolution_m * 1e3,
-        d.k_mps * 1e3,
-        d.c_m * 1e3,
-        d.min_distance_m * 1e3,
-        d.min_distance_m
-    )
 }

@@ -1136,6 +1136,129 @@ fn document(width: f64, height: f64, v: &View, body: &str) -> String {
     s
 }
 
+/// One point of a training run's learning curve (`riskrl train`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvePoint {
+    pub steps: f64,
+    /// Mean and max episodic return over the last episodes (1000 in `train`).
+    pub return_mean: f64,
+    pub return_max: f64,
+    /// Share of those episodes that ended in success, 0..1.
+    pub success_rate: f64,
+}
+
+/// A round spacing (1, 2 or 5 × 10^k) that puts at most `max_ticks` ticks on `span`.
+fn round_step(span: f64, max_ticks: f64) -> f64 {
+    let raw = (span / max_ticks).max(1e-12);
+    let base = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * base).find(|s| *s >= raw).unwrap_or(10.0 * base)
+}
+
+/// The learning curve as the paper's Figure 5 draws it: mean and max episodic return
+/// over the last episodes against environment steps (top), and the success rate
+/// (bottom).
+pub fn learning_curve(title: &str, points: &[CurvePoint]) -> String {
+    const W: f64 = 720.0;
+    const LEFT: f64 = 72.0;
+    const RIGHT: f64 = 24.0;
+    const TOP: f64 = 64.0;
+    const PANEL: f64 = 220.0;
+    const GAP: f64 = 48.0;
+    const BOTTOM: f64 = 56.0;
+    let h = TOP + PANEL + GAP + PANEL + BOTTOM;
+    let pw = W - LEFT - RIGHT;
+    let max_steps = points.iter().map(|p| p.steps).fold(1.0, f64::max);
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let (mut lo, mut hi) = points
+        .iter()
+        .flat_map(|p| [finite(p.return_mean), finite(p.return_max)])
+        .flatten()
+        .fold((0.0f64, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if hi - lo < 1e-9 {
+        hi = lo + 1.0;
+    }
+    let r_step = round_step(hi - lo, 5.0);
+    (lo, hi) = ((lo / r_step).floor() * r_step, (hi / r_step).ceil() * r_step);
+    let x = |s: f64| LEFT + s / max_steps * pw;
+    let y_return = |v: f64| TOP + (hi - v) / (hi - lo) * PANEL;
+    let top2 = TOP + PANEL + GAP;
+    let y_rate = |v: f64| top2 + (1.0 - v.clamp(0.0, 1.0)) * PANEL;
+    let path = |f: &dyn Fn(&CurvePoint) -> Option<(f64, f64)>| {
+        let mut d = String::new();
+        for (px, py) in points.iter().filter_map(f) {
+            d.push_str(&format!("{}{} {}", if d.is_empty() { "M" } else { " L" }, num(px), num(py)));
+        }
+        d
+    };
+    let mean = path(&|p| finite(p.return_mean).map(|v| (x(p.steps), y_return(v))));
+    let max = path(&|p| finite(p.return_max).map(|v| (x(p.steps), y_return(v))));
+    let rate = path(&|p| finite(p.success_rate).map(|v| (x(p.steps), y_rate(v))));
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{h}\" viewBox=\"0 0 {W} {h}\" font-family=\"{FONT_FAMILY}\">\n<title>{} — learning curve</title>\n<rect width=\"{W}\" height=\"{h}\" fill=\"#fafafa\"/>\n<text x=\"{LEFT}\" y=\"28\" font-size=\"16\" font-weight=\"bold\" fill=\"#212121\">{} — learning curve</text>\n<text x=\"{LEFT}\" y=\"46\" font-size=\"11\" fill=\"#616161\">episodic return over the last 1000 episodes: mean (dark), max (light); success rate below</text>\n",
+        esc(title),
+        esc(title)
+    );
+    let x_step = round_step(max_steps, 6.0);
+    for t in ticks(0.0, max_steps, x_step) {
+        for (y0, label) in [(TOP, false), (top2, true)] {
+            s.push_str(&format!(
+                "<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"#e0e0e0\"/>\n",
+                num(x(t)),
+                num(y0),
+                num(y0 + PANEL)
+            ));
+            if label {
+                s.push_str(&format!(
+                    "<text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">{}</text>\n",
+                    num(x(t)),
+                    num(y0 + PANEL + 16.0),
+                    crate::text::number(t)
+                ));
+            }
+        }
+    }
+    let horizontal = |s: &mut String, y: f64, label: String| {
+        s.push_str(&format!(
+            "<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"#e0e0e0\"/><text x=\"{3}\" y=\"{4}\" font-size=\"11\" text-anchor=\"end\">{5}</text>\n",
+            num(LEFT),
+            num(y),
+            num(LEFT + pw),
+            num(LEFT - 6.0),
+            num(y + 4.0),
+            label
+        ));
+    };
+    for v in ticks(lo, hi, r_step) {
+        horizontal(&mut s, y_return(v), crate::text::number(v));
+    }
+    for k in 0..=4 {
+        horizontal(&mut s, y_rate(k as f64 / 4.0), format!("{} %", k * 25));
+    }
+    for y0 in [TOP, top2] {
+        s.push_str(&format!(
+            "<rect x=\"{LEFT}\" y=\"{}\" width=\"{}\" height=\"{PANEL}\" fill=\"none\" stroke=\"#616161\"/>\n",
+            num(y0),
+            num(pw)
+        ));
+    }
+    s.push_str(&format!(
+        "<path id=\"return-max\" d=\"{max}\" fill=\"none\" stroke=\"#90caf9\" stroke-width=\"1.5\"/>\n<path id=\"return-mean\" d=\"{mean}\" fill=\"none\" stroke=\"#1565c0\" stroke-width=\"2\"/>\n<path id=\"success-rate\" d=\"{rate}\" fill=\"none\" stroke=\"{ACCEPTED_COLOUR}\" stroke-width=\"2\"/>\n"
+    ));
+    s.push_str(&format!(
+        "<text x=\"{}\" y=\"{}\" font-size=\"12\" text-anchor=\"middle\">environment steps</text>\n",
+        num(LEFT + pw / 2.0),
+        num(h - 14.0)
+    ));
+    for (y0, label) in [(TOP, "return"), (top2, "success")] {
+        let mid = num(y0 + PANEL / 2.0);
+        s.push_str(&format!(
+            "<text x=\"16\" y=\"{mid}\" font-size=\"12\" text-anchor=\"middle\" transform=\"rotate(-90 16 {mid})\">{label}</text>\n"
+        ));
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use std::path::Path;
@@ -1413,127 +1536,4 @@ mod tests {
         assert_eq!(metres(0.25, 0.25), "0.25");
         assert_eq!(tick_step(225.0, MIN_TICK_PX), 0.5);
     }
-}
-
-/// One point of a training run's learning curve (`riskrl train`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CurvePoint {
-    pub steps: f64,
-    /// Mean and max episodic return over the last episodes (1000 in `train`).
-    pub return_mean: f64,
-    pub return_max: f64,
-    /// Share of those episodes that ended in success, 0..1.
-    pub success_rate: f64,
-}
-
-/// A round spacing (1, 2 or 5 × 10^k) that puts at most `max_ticks` ticks on `span`.
-fn round_step(span: f64, max_ticks: f64) -> f64 {
-    let raw = (span / max_ticks).max(1e-12);
-    let base = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * base).find(|s| *s >= raw).unwrap_or(10.0 * base)
-}
-
-/// The learning curve as the paper's Figure 5 draws it: mean and max episodic return
-/// over the last episodes against environment steps (top), and the success rate
-/// (bottom).
-pub fn learning_curve(title: &str, points: &[CurvePoint]) -> String {
-    const W: f64 = 720.0;
-    const LEFT: f64 = 72.0;
-    const RIGHT: f64 = 24.0;
-    const TOP: f64 = 64.0;
-    const PANEL: f64 = 220.0;
-    const GAP: f64 = 48.0;
-    const BOTTOM: f64 = 56.0;
-    let h = TOP + PANEL + GAP + PANEL + BOTTOM;
-    let pw = W - LEFT - RIGHT;
-    let max_steps = points.iter().map(|p| p.steps).fold(1.0, f64::max);
-    let finite = |v: f64| v.is_finite().then_some(v);
-    let (mut lo, mut hi) = points
-        .iter()
-        .flat_map(|p| [finite(p.return_mean), finite(p.return_max)])
-        .flatten()
-        .fold((0.0f64, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    if hi - lo < 1e-9 {
-        hi = lo + 1.0;
-    }
-    let r_step = round_step(hi - lo, 5.0);
-    (lo, hi) = ((lo / r_step).floor() * r_step, (hi / r_step).ceil() * r_step);
-    let x = |s: f64| LEFT + s / max_steps * pw;
-    let y_return = |v: f64| TOP + (hi - v) / (hi - lo) * PANEL;
-    let top2 = TOP + PANEL + GAP;
-    let y_rate = |v: f64| top2 + (1.0 - v.clamp(0.0, 1.0)) * PANEL;
-    let path = |f: &dyn Fn(&CurvePoint) -> Option<(f64, f64)>| {
-        let mut d = String::new();
-        for (px, py) in points.iter().filter_map(f) {
-            d.push_str(&format!("{}{} {}", if d.is_empty() { "M" } else { " L" }, num(px), num(py)));
-        }
-        d
-    };
-    let mean = path(&|p| finite(p.return_mean).map(|v| (x(p.steps), y_return(v))));
-    let max = path(&|p| finite(p.return_max).map(|v| (x(p.steps), y_return(v))));
-    let rate = path(&|p| finite(p.success_rate).map(|v| (x(p.steps), y_rate(v))));
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{h}\" viewBox=\"0 0 {W} {h}\" font-family=\"{FONT_FAMILY}\">\n<title>{} — learning curve</title>\n<rect width=\"{W}\" height=\"{h}\" fill=\"#fafafa\"/>\n<text x=\"{LEFT}\" y=\"28\" font-size=\"16\" font-weight=\"bold\" fill=\"#212121\">{} — learning curve</text>\n<text x=\"{LEFT}\" y=\"46\" font-size=\"11\" fill=\"#616161\">episodic return over the last 1000 episodes: mean (dark), max (light); success rate below</text>\n",
-        esc(title),
-        esc(title)
-    );
-    let x_step = round_step(max_steps, 6.0);
-    for t in ticks(0.0, max_steps, x_step) {
-        for (y0, label) in [(TOP, false), (top2, true)] {
-            s.push_str(&format!(
-                "<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"#e0e0e0\"/>\n",
-                num(x(t)),
-                num(y0),
-                num(y0 + PANEL)
-            ));
-            if label {
-                s.push_str(&format!(
-                    "<text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">{}</text>\n",
-                    num(x(t)),
-                    num(y0 + PANEL + 16.0),
-                    crate::text::number(t)
-                ));
-            }
-        }
-    }
-    let horizontal = |s: &mut String, y: f64, label: String| {
-        s.push_str(&format!(
-            "<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"#e0e0e0\"/><text x=\"{3}\" y=\"{4}\" font-size=\"11\" text-anchor=\"end\">{5}</text>\n",
-            num(LEFT),
-            num(y),
-            num(LEFT + pw),
-            num(LEFT - 6.0),
-            num(y + 4.0),
-            label
-        ));
-    };
-    for v in ticks(lo, hi, r_step) {
-        horizontal(&mut s, y_return(v), crate::text::number(v));
-    }
-    for k in 0..=4 {
-        horizontal(&mut s, y_rate(k as f64 / 4.0), format!("{} %", k * 25));
-    }
-    for y0 in [TOP, top2] {
-        s.push_str(&format!(
-            "<rect x=\"{LEFT}\" y=\"{}\" width=\"{}\" height=\"{PANEL}\" fill=\"none\" stroke=\"#616161\"/>\n",
-            num(y0),
-            num(pw)
-        ));
-    }
-    s.push_str(&format!(
-        "<path id=\"return-max\" d=\"{max}\" fill=\"none\" stroke=\"#90caf9\" stroke-width=\"1.5\"/>\n<path id=\"return-mean\" d=\"{mean}\" fill=\"none\" stroke=\"#1565c0\" stroke-width=\"2\"/>\n<path id=\"success-rate\" d=\"{rate}\" fill=\"none\" stroke=\"{ACCEPTED_COLOUR}\" stroke-width=\"2\"/>\n"
-    ));
-    s.push_str(&format!(
-        "<text x=\"{}\" y=\"{}\" font-size=\"12\" text-anchor=\"middle\">environment steps</text>\n",
-        num(LEFT + pw / 2.0),
-        num(h - 14.0)
-    ));
-    for (y0, label) in [(TOP, "return"), (top2, "success")] {
-        let mid = num(y0 + PANEL / 2.0);
-        s.push_str(&format!(
-            "<text x=\"16\" y=\"{mid}\" font-size=\"12\" text-anchor=\"middle\" transform=\"rotate(-90 16 {mid})\">{label}</text>\n"
-        ));
-    }
-    s.push_str("</svg>\n");
-    s
 }
