@@ -10,7 +10,7 @@ use riskrl_core::text::shown_path;
 
 /// A mistake on the command line: exit code 2, naming the option.
 pub fn usage_error(option: &str, message: String) -> Error {
-    Error::Input(InputError::new(Path::new("command line"), option, message))
+    Error::Input(InputError::usage(option, message))
 }
 
 /// Refuses an output path the run could not write at its end, before the run: a folder

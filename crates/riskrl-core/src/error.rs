@@ -32,6 +32,12 @@ impl InputError {
     pub fn new(file: &Path, key: impl Into<String>, message: impl Into<String>) -> Self {
         InputError { file: file.to_path_buf(), key: key.into(), message: message.into() }
     }
+
+    /// A mistake on the command line (exit 2), naming the option where a file would be
+    /// named: "command line: `--budget`: ...".
+    pub fn usage(option: &str, message: impl Into<String>) -> Self {
+        InputError::new(Path::new("command line"), option, message)
+    }
 }
 
 /// Longest message text printed: the checks quote the user's text short already; this

@@ -204,7 +204,7 @@ pub struct Trainer {
 }
 
 fn usage(option: &str, message: String) -> Error {
-    Error::Input(InputError::new(Path::new("command line"), option, message))
+    Error::Input(InputError::usage(option, message))
 }
 
 impl Trainer {

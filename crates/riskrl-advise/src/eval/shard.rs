@@ -45,7 +45,7 @@ pub struct Shard {
 const SHARD_OPTION: &str = "--shard";
 
 fn usage(option: &str, message: String) -> InputError {
-    InputError::new(Path::new("command line"), option, message)
+    InputError::usage(option, message)
 }
 
 impl Shard {

@@ -119,7 +119,7 @@ pub fn generate(req: &GenerateRequest) -> Result<Vec<PathBuf>, Error> {
 }
 
 fn usage(option: &str, message: String) -> Error {
-    Error::Input(InputError::new(Path::new("command line"), option, message))
+    Error::Input(InputError::usage(option, message))
 }
 
 fn io_error(path: &Path, e: std::io::Error) -> Error {
