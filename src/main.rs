@@ -612,6 +612,11 @@ fn main() -> ExitCode {
             let _ = e.print();
             return ExitCode::from(EXIT_OK as u8);
         }
+        // No subcommand: the help, as `riskrl --help` (on stderr, exit 2).
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            return ExitCode::from(EXIT_INVALID_INPUT as u8);
+        }
         // A refusal is one line, as every other: clap's message up to its usage lines
         // (the option or argument is named there), joined.
         Err(e) => {

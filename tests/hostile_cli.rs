@@ -58,3 +58,13 @@ fn output_paths_and_malformed_options_are_refused_before_the_work() {
         assert_eq!(left, ["cell.yaml", "measures.yaml"], "{what}: a refused run left files");
     }
 }
+
+/// `riskrl` alone shows the commands (on stderr, exit 2), as `riskrl --help` does on
+/// stdout.
+#[test]
+fn no_command_shows_the_help() {
+    let (code, stdout, stderr, _) = common::run_bounded::<&str>(&[], HANG_LIMIT);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stdout.is_empty());
+    assert!(stderr.contains("Commands:") && stderr.contains("propose"), "{stderr}");
+}
