@@ -689,10 +689,9 @@ fn rate_anchor_of_older(c: &Checkpoint, envs: usize) -> RateAnchor {
 
 /// Every rollout step and minibatch allocates and frees tensors of megabytes. glibc
 /// serves blocks over its mmap threshold (128 KiB to 32 MiB, adapting) by mmap and
-/// hands them back at free, so each one costs page faults: measured here, 15.6 s of
-/// 22.7 s were system time on 2 048 steps. Raising the threshold and the trim
-/// threshold keeps freed blocks in the heap for reuse (the same run: 1.5 s system
-/// time, 94 → 137 steps/s).
+/// hands them back at free, so each one costs page faults, most of a step's time in
+/// the kernel (docs/benchmarks.md, "Freed tensors kept in the heap"). Raising the
+/// threshold and the trim threshold keeps freed blocks in the heap for reuse.
 pub fn keep_freed_memory() {
     const ONE_GIB: i32 = 1 << 30;
     // SAFETY: mallopt only sets allocator parameters; it is called before the
