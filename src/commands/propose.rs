@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use riskrl_advise::propose::ProposeOptions;
 use riskrl_core::error::{EXIT_OK, EXIT_UNACCEPTABLE, Error};
-use riskrl_core::record::{Provenance, RecordInput};
+use riskrl_core::record::{ProposerSection, Provenance, RecordInput};
 use riskrl_core::report::render_table;
 
 use super::{Format, to_json, warn_of_the_file};
@@ -47,7 +47,7 @@ pub fn run(request: &ProposeRequest) -> Result<i32, Error> {
         Format::Table => format!("{}{why}{}{lines}\n", render_table(&p.report), p.cost_table()),
         Format::Json => to_json(&p.json())? + "\n",
         Format::Md => {
-            let proposer = format!("{lines}\n\nCost against the baselines:\n\n{}", p.cost_markdown());
+            let cost_table = p.cost_markdown();
             riskrl_core::record::render(&RecordInput {
                 cell: &a.cell,
                 scene: &a.scene,
@@ -56,7 +56,7 @@ pub fn run(request: &ProposeRequest) -> Result<i32, Error> {
                 measures: Some((&p.measures, &p.applied)),
                 report: &p.report,
                 provenance: &Provenance::of_this_run(&a.cell, &a.scene.robot, None)?,
-                proposer: Some(&proposer),
+                proposer: Some(ProposerSection { lines: &proposer_lines, cost_table: &cost_table }),
                 reasons: &p.reasons,
                 refined: p.refined.as_ref(),
             })

@@ -120,9 +120,8 @@ pub struct RecordInput<'a> {
     pub measures: Option<(&'a [Measure], &'a Applied)>,
     pub report: &'a Report,
     pub provenance: &'a Provenance,
-    /// For `propose`: what proposed the measures (lines of text); they were not read
-    /// from a file.
-    pub proposer: Option<&'a str>,
+    /// For `propose`: what proposed the measures; they were not read from a file.
+    pub proposer: Option<ProposerSection<'a>>,
     /// Why each measure is there (`crate::reasons`, one per measure), when measures
     /// are given: the risk-reduction table and the measures' costs come from them.
     pub reasons: &'a [MeasureReason],
@@ -247,7 +246,13 @@ pub fn render(input: &RecordInput) -> String {
     assumptions(&mut md, input);
     verification(&mut md, input, &final_hazards);
     if let Some(r) = refined {
-        let _ = writeln!(md, "## Refined check\n\n{}\n", r.lines().join("\n"));
+        // The verdict, then one list item per refined sampling.
+        let lines = r.lines();
+        let _ = writeln!(md, "## Refined check\n\n{}\n", lines[0]);
+        for l in &lines[1..] {
+            let _ = writeln!(md, "- {}", l.trim_start());
+        }
+        md.push('\n');
     }
     md.push_str("## Checks\n\n| check | result | detail |\n|---|---|---|\n");
     for c in &report.checks {
@@ -308,13 +313,39 @@ fn scope(md: &mut String, cell: &Cell, scene: &Scene) {
     md.push_str("- **Life-cycle phases not covered** (ISO 12100:2010, 5.4): transport, assembly and installation, commissioning, setting, teaching and programming (manual modes), process changeover, cleaning, fault finding and maintenance, decommissioning and dismantling. Assess them separately.\n\n");
 }
 
-fn measures_section(md: &mut String, report: &Report, cell: &Cell, list: &[Measure], proposer: Option<&str>) {
+/// What `propose` says of its proposal, for the record's measures section.
+#[derive(Clone, Copy)]
+pub struct ProposerSection<'a> {
+    /// The proposer's, polish's and the alternatives' lines, as the table format prints
+    /// them (a line indented by two spaces belongs to the one above).
+    pub lines: &'a [String],
+    /// The cost of the proposal against the baselines, a Markdown table.
+    pub cost_table: &'a str,
+}
+
+/// A line of report text as a Markdown list item: one indented by two spaces under the
+/// item above it.
+fn list_item(line: &str) -> String {
+    match line.strip_prefix("  ") {
+        Some(rest) => format!("  - {}", rest.trim_start()),
+        None => format!("- {line}"),
+    }
+}
+
+fn measures_section(
+    md: &mut String,
+    report: &Report,
+    cell: &Cell,
+    list: &[Measure],
+    proposer: Option<ProposerSection>,
+) {
     md.push_str("## Measures\n\n");
-    if let Some(lines) = proposer {
+    if let Some(p) = proposer {
         md.push_str("Proposed by `riskrl propose`, not read from a file: write them with `--out FILE` and file the record of `riskrl verify` on that file.\n\n");
-        for l in lines.lines() {
-            let _ = writeln!(md, "- {l}");
+        for l in p.lines.iter().flat_map(|l| l.lines()) {
+            let _ = writeln!(md, "{}", list_item(l));
         }
+        let _ = writeln!(md, "\nCost against the baselines:\n\n{}", p.cost_table.trim_end());
         md.push('\n');
     }
     md.push_str("| # | measure | where | result |\n|---|---|---|---|\n");
@@ -848,6 +879,13 @@ fn sign_off(md: &mut String) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn report_lines_become_list_items_and_indented_ones_nest_under_them() {
+        assert_eq!(list_item("Refined check: the verdict holds."), "- Refined check: the verdict holds.");
+        assert_eq!(list_item("  twice the frames: accepted"), "  - twice the frames: accepted");
+        assert_eq!(list_item("    deeper"), "  - deeper");
+    }
 
     #[test]
     fn dates_are_utc_calendar_dates() {

@@ -280,6 +280,9 @@ pub struct ProposalJson<'a> {
     pub wall_s: f64,
 }
 
+/// Training cells a proposer line names before it gives only their count.
+const NAMED_TRAINING_CELLS: usize = 4;
+
 impl Proposal {
     /// Accepted at the cell's own resolution and by the refined check.
     pub fn accepted(&self) -> bool {
@@ -497,10 +500,14 @@ impl Proposal {
                 lines
             }
             ProposerInfo::Policy { model, rollouts: r, .. } => {
-                let trained_on = if model.trained_on.is_empty() {
-                    "no recorded cell".to_string()
-                } else {
-                    model.trained_on.iter().map(|n| riskrl_core::text::quote(n)).collect::<Vec<_>>().join(", ")
+                // A policy of hundreds of cells is named by a few of them and the count
+                // (the JSON `model.trained_on` lists them all).
+                let names: Vec<String> =
+                    model.trained_on.iter().take(NAMED_TRAINING_CELLS).map(|n| riskrl_core::text::quote(n)).collect();
+                let trained_on = match model.trained_on.len() {
+                    0 => "no recorded cell".to_string(),
+                    n if n <= NAMED_TRAINING_CELLS => names.join(", "),
+                    n => format!("{n} cells: {}, ...", names.join(", ")),
                 };
                 let mut lines = vec![format!(
                     "Proposer: policy {} (trained on {}, {}, seed {}), {} rollouts (seed {}), inference {:.1} ms ({:.2} ms per step over {}).",
