@@ -9,7 +9,6 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use riskrl::commands::Format;
 use riskrl::error::{EXIT_INVALID_INPUT, EXIT_OK, Error};
-use riskrl::output::usage_error;
 
 /// The exit codes, shown under every `--help`.
 const EXIT_CODES_HELP: &str = "Exit codes:
@@ -376,20 +375,20 @@ impl ProposerArgs {
     fn options(&self) -> Result<riskrl::propose::ProposeOptions, Error> {
         use riskrl::propose::{MAX_ALTERNATIVES, PolicyRollouts, ProposeOptions, Proposer};
         if self.polish_moves.is_some_and(|n| n > riskrl::propose::MAX_POLISH_EVALUATIONS) {
-            return Err(usage_error(
+            return Err(Error::usage(
                 "--polish-moves",
                 format!("at most {} sets per polish run", riskrl::propose::MAX_POLISH_EVALUATIONS),
             ));
         }
         // Checked here rather than by clap: its refusals run over several lines.
         if self.search.is_some() && self.model.is_none() && self.samples.is_some() {
-            return Err(usage_error(
+            return Err(Error::usage(
                 "--samples",
-                "sets the policy's rollouts; a search without --model has none (it has --budget)".into(),
+                "sets the policy's rollouts; a search without --model has none (it has --budget)",
             ));
         }
         if !(1..=MAX_ALTERNATIVES).contains(&self.alternatives) {
-            return Err(usage_error(
+            return Err(Error::usage(
                 "--alternatives",
                 format!("asks for 1 to {MAX_ALTERNATIVES} proposals; got {}", self.alternatives),
             ));
@@ -397,7 +396,7 @@ impl ProposerArgs {
         let default_budget = if self.search.is_some() { DEFAULT_SEARCH_BUDGET_S } else { DEFAULT_POLICY_BUDGET_S };
         let budget = self.budget.unwrap_or(default_budget);
         if !(budget > 0.0 && budget <= MAX_BUDGET_S) {
-            return Err(usage_error(
+            return Err(Error::usage(
                 "--budget",
                 format!(
                     "the budget is seconds, more than 0 and at most {MAX_BUDGET_S}; got {}",
@@ -408,7 +407,7 @@ impl ProposerArgs {
         // The policy's rollouts, whether it proposes or starts a search.
         let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
         if samples > riskrl::propose::policy::MAX_SAMPLES {
-            return Err(usage_error(
+            return Err(Error::usage(
                 "--samples",
                 format!("at most {} sampled rollouts; got {samples}", riskrl::propose::policy::MAX_SAMPLES),
             ));
@@ -476,15 +475,15 @@ impl EvalArgs {
         }
         let dir = self.dir.expect("clap requires DIR without a subcommand");
         if self.proposer.against.is_some() {
-            return Err(usage_error(
+            return Err(Error::usage(
                 "--against",
-                "names one engineer's file for one cell; `eval` costs the measures.yaml beside each cell.yaml".into(),
+                "names one engineer's file for one cell; `eval` costs the measures.yaml beside each cell.yaml",
             ));
         }
         let options = self.proposer.options()?;
         let Some(out) = self.out else {
             if self.shard.is_some() {
-                return Err(usage_error("--shard", "writes a result file per cell: give --out FOLDER for them".into()));
+                return Err(Error::usage("--shard", "writes a result file per cell: give --out FOLDER for them"));
             }
             return Ok(EvalRequest::Whole { dir, options, output: output(self.report) });
         };
@@ -494,9 +493,9 @@ impl EvalArgs {
         };
         if self.report.format.is_some() || self.report.svg.is_some() {
             let option = if self.report.format.is_some() { "--format" } else { "--svg" };
-            return Err(usage_error(
+            return Err(Error::usage(
                 option,
-                "a shard writes result files; the report comes from `riskrl eval merge OUT...`".into(),
+                "a shard writes result files; the report comes from `riskrl eval merge OUT...`",
             ));
         }
         Ok(EvalRequest::Shard { dir, options, shard, out })
@@ -516,7 +515,7 @@ fn limits_request(
     use riskrl::commands::limits::LimitsRequest;
     if let (Some(stop_time_s), Some(resolution_m)) = (stop_time, resolution) {
         let edition =
-            edition.parse().map_err(|e: riskrl::limits::LimitsError| usage_error("--edition", e.to_string()))?;
+            edition.parse().map_err(|e: riskrl::limits::LimitsError| Error::usage("--edition", e.to_string()))?;
         return Ok(LimitsRequest::MinDistance { stop_time_s, resolution_m, edition });
     }
     match (cell, moving_mass, payload) {
@@ -524,9 +523,9 @@ fn limits_request(
         (None, Some(moving_mass_kg), Some(payload_kg)) => {
             Ok(LimitsRequest::Speeds { moving_mass_kg, payload_kg, contact_area_m2: contact_area.unwrap_or(1.0e-4) })
         }
-        _ => Err(usage_error(
+        _ => Err(Error::usage(
             "limits",
-            "give a cell file, or --moving-mass and --payload, or --stop-time and --resolution".into(),
+            "give a cell file, or --moving-mass and --payload, or --stop-time and --resolution",
         )),
     }
 }
@@ -539,7 +538,7 @@ fn train(a: TrainArgs) -> Result<i32, Error> {
     let imitate = match a.imitate {
         Some(expert) => {
             if !(a.expert_budget > 0.0 && a.expert_budget <= MAX_BUDGET_S) {
-                return Err(usage_error(
+                return Err(Error::usage(
                     "--expert-budget",
                     format!(
                         "the budget is seconds, more than 0 and at most {MAX_BUDGET_S}; got {}",
@@ -589,18 +588,17 @@ fn export(checkpoint: &Path, out: &Path) -> Result<i32, Error> {
 
 #[cfg(not(feature = "train"))]
 fn export(_: &Path, _: &Path) -> Result<i32, Error> {
-    Err(usage_error(
+    Err(Error::usage(
         "export",
-        "this build has no libtorch to read checkpoints; build riskrl with `--features train` (see docs/training.md)"
-            .into(),
+        "this build has no libtorch to read checkpoints; build riskrl with `--features train` (see docs/training.md)",
     ))
 }
 
 #[cfg(not(feature = "train"))]
 fn train(_: TrainArgs) -> Result<i32, Error> {
-    Err(usage_error(
+    Err(Error::usage(
         "train",
-        "this build has no training; build riskrl with `--features train` (see docs/training.md)".into(),
+        "this build has no training; build riskrl with `--features train` (see docs/training.md)",
     ))
 }
 

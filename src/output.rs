@@ -4,14 +4,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use riskrl_core::error::{Error, InputError};
+use riskrl_core::error::Error;
 use riskrl_core::files::plain_io_error;
 use riskrl_core::text::shown_path;
-
-/// A mistake on the command line: exit code 2, naming the option.
-pub fn usage_error(option: &str, message: String) -> Error {
-    Error::Input(InputError::usage(option, message))
-}
 
 /// Refuses an output path the run could not write at its end, before the run: a folder
 /// that does not exist, a path that is a folder or not a regular file, a folder that
@@ -20,14 +15,14 @@ pub fn usage_error(option: &str, message: String) -> Error {
 pub fn check_output_path(path: &Path, option: &str) -> Result<(), Error> {
     let folder = folder_of(path);
     if !folder.is_dir() {
-        return Err(usage_error(option, format!("the folder {} does not exist; create it first", shown_path(folder))));
+        return Err(Error::usage(option, format!("the folder {} does not exist; create it first", shown_path(folder))));
     }
     if let Ok(meta) = std::fs::metadata(path) {
         if meta.is_dir() {
-            return Err(usage_error(option, format!("{} is a folder; name a file in it", shown_path(path))));
+            return Err(Error::usage(option, format!("{} is a folder; name a file in it", shown_path(path))));
         }
         if !meta.is_file() {
-            return Err(usage_error(option, format!("{} is not a regular file; name a file", shown_path(path))));
+            return Err(Error::usage(option, format!("{} is not a regular file; name a file", shown_path(path))));
         }
     }
     let probe = probe_path(path);
@@ -37,7 +32,7 @@ pub fn check_output_path(path: &Path, option: &str) -> Result<(), Error> {
         .open(&probe)
         .and_then(|mut f| f.write_all(b"\n").and_then(|()| f.sync_all()));
     let _ = std::fs::remove_file(&probe);
-    written.map_err(|e| usage_error(option, format!("cannot write in {}: {}", shown_path(folder), plain_io_error(&e))))
+    written.map_err(|e| Error::usage(option, format!("cannot write in {}: {}", shown_path(folder), plain_io_error(&e))))
 }
 
 /// Writes an output file whole: to a temporary file beside it, then renamed over it,
@@ -47,7 +42,7 @@ pub fn write_output(path: &Path, option: &str, text: &str) -> Result<(), Error> 
     let written = std::fs::write(&part, text).and_then(|()| std::fs::rename(&part, path));
     written.map_err(|e| {
         let _ = std::fs::remove_file(&part);
-        usage_error(option, format!("cannot write {}: {}", shown_path(path), plain_io_error(&e)))
+        Error::usage(option, format!("cannot write {}: {}", shown_path(path), plain_io_error(&e)))
     })
 }
 

@@ -11,7 +11,6 @@ use riskrl_core::limits::{
 };
 
 use super::to_json;
-use crate::output::usage_error;
 
 /// What `limits` works out.
 pub enum LimitsRequest {
@@ -28,7 +27,7 @@ pub fn run(request: &LimitsRequest, json: bool) -> Result<i32, Error> {
     let (body, m, l, area) = match request {
         LimitsRequest::MinDistance { stop_time_s: t, resolution_m: d, edition } => {
             let dist = iso13855_min_distance(*t, *d, *edition)
-                .map_err(|e| usage_error("--stop-time, --resolution", e.to_string()))?;
+                .map_err(|e| Error::usage("--stop-time, --resolution", e.to_string()))?;
             if json {
                 println!("{}", to_json(&serde_json::json!({ "iso13855": dist }))?);
             } else {
@@ -49,7 +48,7 @@ pub fn run(request: &LimitsRequest, json: bool) -> Result<i32, Error> {
         }
     };
     let table = speed_limits(&body, m, l, area)
-        .map_err(|e| usage_error("--moving-mass, --payload, --contact-area", e.to_string()))?;
+        .map_err(|e| Error::usage("--moving-mass, --payload, --contact-area", e.to_string()))?;
     if json {
         println!("{}", to_json(&table)?);
     } else {

@@ -4,8 +4,6 @@ use std::path::{Path, PathBuf};
 
 use riskrl_core::error::Error;
 
-use crate::output::usage_error;
-
 /// Where the shipped policy lies in a checkout.
 pub const DEFAULT_MODEL: &str = "models/policy.onnx";
 
@@ -34,7 +32,7 @@ pub fn default_model() -> Result<PathBuf, Error> {
     let here = std::iter::once(PathBuf::from(DEFAULT_MODEL));
     let built_from = std::iter::once(Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_MODEL));
     beside_exe.chain(here).chain(built_from).find(|p| p.is_file()).ok_or_else(|| {
-        usage_error(
+        Error::usage(
             "--model",
             format!(
                 "no --model given and no {DEFAULT_MODEL} beside riskrl, in the current folder or in the checkout it \

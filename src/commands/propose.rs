@@ -9,7 +9,7 @@ use riskrl_core::record::{ProposerSection, Provenance, RecordInput};
 use riskrl_core::report::render_table;
 
 use super::{Format, to_json, warn_of_the_file};
-use crate::output::{check_output_path, usage_error, write_output};
+use crate::output::{check_output_path, write_output};
 
 /// A `propose` run.
 pub struct ProposeRequest {
@@ -28,7 +28,7 @@ pub fn run(request: &ProposeRequest) -> Result<i32, Error> {
     if let Some(path) = out {
         check_output_path(path, "--out")?;
         if path.canonicalize().ok().is_some_and(|p| cell.canonicalize().ok() == Some(p)) {
-            return Err(usage_error("--out", "is the cell file itself; name a new measures file".into()));
+            return Err(Error::usage("--out", "is the cell file itself; name a new measures file"));
         }
     }
     if let Some(path) = svg {

@@ -68,6 +68,13 @@ pub enum Error {
 }
 
 impl Error {
+    /// A mistake on the command line (exit 2), naming the option ([`InputError::usage`]).
+    pub fn usage(option: &str, message: impl Into<String>) -> Error {
+        Error::Input(InputError::usage(option, message))
+    }
+}
+
+impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) => EXIT_INVALID_INPUT,

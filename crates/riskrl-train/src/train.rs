@@ -203,10 +203,6 @@ pub struct Trainer {
     imitation: Option<ImitationRecord>,
 }
 
-fn usage(option: &str, message: String) -> Error {
-    Error::Input(InputError::usage(option, message))
-}
-
 impl Trainer {
     /// Loads every cell (exit 2 for one that does not load, before any training) and
     /// builds a fresh network, or the checkpoint's with `--resume`. Every size is
@@ -217,9 +213,9 @@ impl Trainer {
         check_options(&options)?;
         let device = if options.cuda {
             if !tch::Cuda::is_available() {
-                return Err(usage(
+                return Err(Error::usage(
                     "--device",
-                    "cuda was asked for but libtorch sees no CUDA GPU; use --device cpu".into(),
+                    "cuda was asked for but libtorch sees no CUDA GPU; use --device cpu",
                 ));
             }
             Device::Cuda(0)
@@ -279,9 +275,9 @@ impl Trainer {
         let (policy, mut ppo_config, seed) = match &checkpoint {
             Some(c) => {
                 if c.dims != dims {
-                    return Err(usage(
+                    return Err(Error::usage(
                         "--resume",
-                        "the checkpoint was trained on cells of another observation size".into(),
+                        "the checkpoint was trained on cells of another observation size",
                     ));
                 }
                 (c.policy, c.ppo.clone(), c.seed)
@@ -291,9 +287,9 @@ impl Trainer {
         check_memory(options.envs, &ppo_config, &dims)?;
         let specs: Vec<Arc<EnvSpec>> = cells.iter().map(|c| c.spec.clone()).collect();
         let resumed_at = checkpoint.as_ref().map_or(0, |c| c.global_step);
-        let env = RiskVecEnv::new(&specs, options.envs, seed ^ resumed_at).map_err(|m| usage("CELL", m))?;
+        let env = RiskVecEnv::new(&specs, options.envs, seed ^ resumed_at).map_err(|m| Error::usage("CELL", m))?;
         std::fs::create_dir_all(&options.out).map_err(|e| {
-            usage(
+            Error::usage(
                 "--out",
                 format!("cannot create {}: {}", shown_path(&options.out), riskrl_core::files::plain_io_error(&e)),
             )
@@ -589,27 +585,27 @@ impl Trainer {
 /// The command line's sizes, each in its range (exit 2 naming the option).
 fn check_options(o: &TrainOptions) -> Result<(), Error> {
     if o.cells.is_empty() {
-        return Err(usage("CELL", "name at least one cell file to train on".into()));
+        return Err(Error::usage("CELL", "name at least one cell file to train on"));
     }
     if !(1..=MAX_ENVS).contains(&o.envs) {
-        return Err(usage("--envs", format!("environments are 1 to {MAX_ENVS}; got {}", o.envs)));
+        return Err(Error::usage("--envs", format!("environments are 1 to {MAX_ENVS}; got {}", o.envs)));
     }
     // Cloning alone (`--imitate` and no PPO) is 0 steps.
     let fewest = u64::from(o.imitate.is_none());
     if !(fewest..=MAX_STEPS).contains(&o.steps) {
-        return Err(usage("--steps", format!("steps are {fewest} to {MAX_STEPS}; got {}", o.steps)));
+        return Err(Error::usage("--steps", format!("steps are {fewest} to {MAX_STEPS}; got {}", o.steps)));
     }
     if o.eval_every == 0 {
-        return Err(usage("--eval-every", "evaluate at least every update (1 or more)".into()));
+        return Err(Error::usage("--eval-every", "evaluate at least every update (1 or more)"));
     }
     if o.policy.layers > MAX_LAYERS {
-        return Err(usage("--layers", format!("layers are 0 to {MAX_LAYERS}; got {}", o.policy.layers)));
+        return Err(Error::usage("--layers", format!("layers are 0 to {MAX_LAYERS}; got {}", o.policy.layers)));
     }
     if !(1..=MAX_EPOCHS).contains(&o.epochs) {
-        return Err(usage("--epochs", format!("epochs are 1 to {MAX_EPOCHS}; got {}", o.epochs)));
+        return Err(Error::usage("--epochs", format!("epochs are 1 to {MAX_EPOCHS}; got {}", o.epochs)));
     }
     if !(1..=MAX_MINIBATCHES).contains(&o.minibatches) || o.minibatches > o.envs.saturating_mul(ROLLOUT_STEPS) {
-        return Err(usage(
+        return Err(Error::usage(
             "--minibatches",
             format!(
                 "minibatches are 1 to {MAX_MINIBATCHES} and at most the {} samples of a rollout; got {}",
@@ -620,10 +616,10 @@ fn check_options(o: &TrainOptions) -> Result<(), Error> {
     }
     let c = o.env;
     if !(MIN_FRAMES..=MAX_FRAMES).contains(&c.frames) {
-        return Err(usage("--frames", format!("frames are {MIN_FRAMES} to {MAX_FRAMES}; got {}", c.frames)));
+        return Err(Error::usage("--frames", format!("frames are {MIN_FRAMES} to {MAX_FRAMES}; got {}", c.frames)));
     }
     if !(MIN_GRID..=MAX_GRID).contains(&c.rows) || !(MIN_GRID..=MAX_GRID).contains(&c.cols) {
-        return Err(usage(
+        return Err(Error::usage(
             "--grid",
             format!("the policy grid is {MIN_GRID} to {MAX_GRID} cells a side; got {}", c.rows),
         ));
@@ -659,7 +655,7 @@ fn check_memory(envs: usize, ppo: &PpoConfig, dims: &ObsDims) -> Result<(), Erro
     let bytes = memory_estimate(envs, ppo, dims);
     if bytes > MEMORY_BUDGET_BYTES {
         let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
-        return Err(usage(
+        return Err(Error::usage(
             "--envs",
             format!(
                 "{envs} environments of {} frames on {} × {} cells need about {:.1} GiB, over the budget of {:.0} GiB; \
@@ -765,7 +761,7 @@ pub fn export_checkpoint(checkpoint: &Path, out: &Path) -> Result<(), Error> {
     } else if checkpoint.file_name().is_some_and(|n| n == CHECKPOINT_JSON) {
         checkpoint.parent().unwrap_or(Path::new("."))
     } else {
-        return Err(usage(
+        return Err(Error::usage(
             "CHECKPOINT",
             format!("{} is neither a training folder nor its {CHECKPOINT_JSON}", shown_path(checkpoint)),
         ));
@@ -829,7 +825,7 @@ fn load_weights(vs: &mut nn::VarStore, dir: &Path) -> Result<(), Error> {
 fn read_checkpoint(out: &Path, option: &str) -> Result<Checkpoint, Error> {
     let path = out.join(CHECKPOINT_JSON);
     let text = riskrl_core::files::read_capped_text(&path, "checkpoint", CHECKPOINT_JSON_MAX_BYTES)
-        .map_err(|m| usage(option, format!("no training checkpoint in {}: {m}", shown_path(out))))?;
+        .map_err(|m| Error::usage(option, format!("no training checkpoint in {}: {m}", shown_path(out))))?;
     let c: Checkpoint = serde_json::from_str(&text).map_err(|e| {
         Error::Input(InputError::new(
             &path,

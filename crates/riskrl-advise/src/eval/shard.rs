@@ -44,10 +44,6 @@ pub struct Shard {
 /// The option's name in messages.
 const SHARD_OPTION: &str = "--shard";
 
-fn usage(option: &str, message: String) -> InputError {
-    InputError::usage(option, message)
-}
-
 impl Shard {
     /// The whole folder in one process.
     pub const WHOLE: Shard = Shard { index: 0, count: 1 };
@@ -59,22 +55,25 @@ impl Shard {
     /// I not below N.
     pub fn parse(text: &str) -> Result<Shard, InputError> {
         let shape = || {
-            usage(SHARD_OPTION, format!("`{}` is not I/N, shard I of N counted from 0 (0/3, 1/3 and 2/3)", quote(text)))
+            InputError::usage(
+                SHARD_OPTION,
+                format!("`{}` is not I/N, shard I of N counted from 0 (0/3, 1/3 and 2/3)", quote(text)),
+            )
         };
         let (i, n) = text.split_once('/').ok_or_else(shape)?;
         let whole = |part: &str| part.parse::<usize>().map_err(|_| shape());
         let (index, count) = (whole(i)?, whole(n)?);
         if count == 0 {
-            return Err(usage(SHARD_OPTION, "N is the number of shards, at least 1".into()));
+            return Err(InputError::usage(SHARD_OPTION, "N is the number of shards, at least 1"));
         }
         if count > MAX_EVAL_CELLS {
-            return Err(usage(
+            return Err(InputError::usage(
                 SHARD_OPTION,
                 format!("at most {MAX_EVAL_CELLS} shards (a folder holds at most that many cells); got {count}"),
             ));
         }
         if index >= count {
-            return Err(usage(
+            return Err(InputError::usage(
                 SHARD_OPTION,
                 format!(
                     "shard {index} of {count} does not exist: shards are counted from 0 to {} (a Slurm array \
@@ -99,7 +98,7 @@ impl Shard {
     /// More shards than cells.
     pub fn fits(&self, cells: usize) -> Result<(), InputError> {
         if self.count > cells {
-            return Err(usage(
+            return Err(InputError::usage(
                 SHARD_OPTION,
                 format!(
                     "{} shards for a folder of {}: some shards would have no cell; use at most {}",
@@ -400,7 +399,7 @@ impl CellRecord {
 /// # Errors
 /// `out` is a file, cannot be created or cannot be written in.
 pub fn prepare_out(out: &Path) -> Result<(), InputError> {
-    let refuse = |why: String| usage("--out", format!("{}: {why}", shown_path(out)));
+    let refuse = |why: String| InputError::usage("--out", format!("{}: {why}", shown_path(out)));
     if out.exists() && !out.is_dir() {
         return Err(refuse("is not a folder; --out is the folder the result files go to".into()));
     }
@@ -616,7 +615,7 @@ pub fn merge(inputs: &[PathBuf]) -> Result<EvalReport, Error> {
         *slot = Some((file, record.result));
     }
     let Some((_, run)) = first else {
-        return Err(usage("eval merge", "give the result folders (or files) of a sharded run".into()).into());
+        return Err(InputError::usage("eval merge", "give the result folders (or files) of a sharded run").into());
     };
     if let Some(missing) = slots.iter().position(Option::is_none) {
         let shard = missing % run.shards;

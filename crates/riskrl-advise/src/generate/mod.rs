@@ -47,7 +47,7 @@ use families::{Draft, Pending};
 use layout::Side;
 use riskrl_core::access::{AccessScratch, accessible_area};
 use riskrl_core::cell::{BudgetSpec, Cell, GeometryKind, Waypoints};
-use riskrl_core::error::{Error, InputError};
+use riskrl_core::error::Error;
 use riskrl_core::files::plain_io_error;
 use riskrl_core::grids::BitGrid;
 use riskrl_core::kinematics::JointMap;
@@ -90,7 +90,7 @@ pub struct GenerateRequest {
 /// of their cell files, in order. A progress bar shows on a terminal.
 pub fn generate(req: &GenerateRequest) -> Result<Vec<PathBuf>, Error> {
     if req.count == 0 || req.count > MAX_COUNT {
-        return Err(usage("--count", format!("give a count from 1 to {MAX_COUNT}, not {}", req.count)));
+        return Err(Error::usage("--count", format!("give a count from 1 to {MAX_COUNT}, not {}", req.count)));
     }
     out_dir::prepare_out_dir(&req.out_dir)?;
     let marker = req.out_dir.join(MARKER_FILE);
@@ -116,10 +116,6 @@ pub fn generate(req: &GenerateRequest) -> Result<Vec<PathBuf>, Error> {
         .collect::<Result<Vec<PathBuf>, Error>>();
     bar.finish_and_clear();
     paths
-}
-
-fn usage(option: &str, message: String) -> Error {
-    Error::Input(InputError::usage(option, message))
 }
 
 fn io_error(path: &Path, e: std::io::Error) -> Error {

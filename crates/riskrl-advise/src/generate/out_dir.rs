@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::arms::ARMS;
-use super::{CELL_FILES, MARKER_FILE, usage};
+use super::{CELL_FILES, MARKER_FILE};
 use riskrl_core::error::Error;
 use riskrl_core::files::plain_io_error;
 use riskrl_core::text::shown_path;
@@ -21,20 +21,23 @@ pub(super) fn prepare_out_dir(dir: &Path) -> Result<(), Error> {
             _ => Path::new("."),
         };
         if !parent.is_dir() {
-            return Err(usage("--out", format!("the folder {} does not exist; create it first", shown_path(parent))));
+            return Err(Error::usage(
+                "--out",
+                format!("the folder {} does not exist; create it first", shown_path(parent)),
+            ));
         }
         return std::fs::create_dir(dir)
-            .map_err(|e| usage("--out", format!("cannot create {shown}: {}", plain_io_error(&e))));
+            .map_err(|e| Error::usage("--out", format!("cannot create {shown}: {}", plain_io_error(&e))));
     }
     if !dir.is_dir() {
-        return Err(usage("--out", format!("{shown} is not a folder")));
+        return Err(Error::usage("--out", format!("{shown} is not a folder")));
     }
     let entries = list_dir(dir)?;
     if entries.is_empty() {
         return Ok(());
     }
     let refuse = |what: &str| {
-        usage(
+        Error::usage(
             "--out",
             format!("{shown} holds {what}, which `riskrl generate` did not write; give an empty or new folder"),
         )
@@ -110,11 +113,11 @@ fn is_plain(path: &Path, kind: FileKind) -> bool {
 
 fn list_dir(dir: &Path) -> Result<Vec<String>, Error> {
     let read = std::fs::read_dir(dir)
-        .map_err(|e| usage("--out", format!("cannot read {}: {}", shown_path(dir), plain_io_error(&e))))?;
+        .map_err(|e| Error::usage("--out", format!("cannot read {}: {}", shown_path(dir), plain_io_error(&e))))?;
     let mut names = Vec::new();
     for entry in read {
-        let entry =
-            entry.map_err(|e| usage("--out", format!("cannot read {}: {}", shown_path(dir), plain_io_error(&e))))?;
+        let entry = entry
+            .map_err(|e| Error::usage("--out", format!("cannot read {}: {}", shown_path(dir), plain_io_error(&e))))?;
         names.push(entry.file_name().to_string_lossy().into_owned());
     }
     names.sort();
