@@ -200,7 +200,20 @@ enum Command {
         /// The folder to write into.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Which workstations: `default`, the four families (an aisle, a hand-over, an
+        /// enclosure, a shared table), each with one kind of measure as its answer; `hard`,
+        /// a shelf at head height beside a walkway, where only a fence together with
+        /// speed zones is accepted and no zone alone ever is.
+        #[arg(long, value_enum, default_value_t = GenerateMix::Default)]
+        mix: GenerateMix,
     },
+}
+
+/// `riskrl generate --mix`.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum GenerateMix {
+    Default,
+    Hard,
 }
 
 /// `riskrl eval` options.
@@ -471,8 +484,12 @@ fn run(cli: Cli) -> Result<i32, Error> {
         }
         Command::Train(args) => train(args),
         Command::Export { checkpoint, out } => export(&checkpoint, &out),
-        Command::Generate { seed, count, out } => {
-            generate::run(&riskrl::generate::GenerateRequest { seed, count, out_dir: out })
+        Command::Generate { seed, count, out, mix } => {
+            let mix = match mix {
+                GenerateMix::Default => riskrl::generate::Mix::Default,
+                GenerateMix::Hard => riskrl::generate::Mix::Hard,
+            };
+            generate::run(&riskrl::generate::GenerateRequest { seed, count, out_dir: out, mix })
         }
     }
 }

@@ -12,7 +12,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use riskrl::cell::Cell;
-use riskrl::generate::{GenerateRequest, generate};
+use riskrl::generate::{GenerateRequest, Mix, generate};
 use riskrl::measures::{apply_measures, load_measures};
 use riskrl::refine::{Refinement, Refiner, refined_cell};
 use riskrl::report::Report;
@@ -20,8 +20,12 @@ use riskrl::risk::{Conditions, RiskModel, assess};
 use riskrl::scene::Scene;
 
 fn generate_into(name: &str, seed: u64, count: usize) -> (PathBuf, Vec<PathBuf>) {
+    generate_mix(name, seed, count, Mix::Default)
+}
+
+fn generate_mix(name: &str, seed: u64, count: usize, mix: Mix) -> (PathBuf, Vec<PathBuf>) {
     let out = common::scratch_dir(name).join("out");
-    let cells = generate(&GenerateRequest { seed, count, out_dir: out.clone() }).expect("generate");
+    let cells = generate(&GenerateRequest { seed, count, out_dir: out.clone(), mix }).expect("generate");
     (out, cells)
 }
 
@@ -169,7 +173,7 @@ fn dwells_over_work_surfaces(cell: &Cell, scene: &Scene) -> Result<(), String> {
                 riskrl::cell::ComponentShape::Prism { height_m, .. } => *height_m,
                 riskrl::cell::ComponentShape::Cylinder(c) => c.height_m,
             };
-            ["work_table", "conveyor", "shared_table"].iter().any(|n| c.name.starts_with(n))
+            ["work_table", "conveyor", "shared_table", "shelf"].iter().any(|n| c.name.starts_with(n))
                 && (r.min[0]..=r.max[0]).contains(&p.x)
                 && (r.min[1]..=r.max[1]).contains(&p.y)
                 && (top..=top + 0.35).contains(&p.z)
@@ -284,6 +288,50 @@ fn generated_cells_converge_and_their_planted_references_hold() {
         assert!(seen.features.get(f).copied().unwrap_or(0) >= 1, "no cell with {f}: {:?}", seen.features);
     }
 }
+/// The hard mix: every cell is what `check_cell` asks of any generated cell, and one
+/// that no speed zone can make acceptable — a passer-by's head within reach of the
+/// gripper in the walkway without measures (no speed makes a head contact
+/// acceptable), the whole-grid zone (the zone that slows everything, always) not
+/// accepted — while its reference, a fence with zones, is.
+#[test]
+fn hard_cells_need_separation_that_no_zone_replaces() {
+    let (_, cells) = generate_mix("gen_hard", 4242, 3, Mix::Hard);
+    for path in &cells {
+        let shown = path.display();
+        let (features, _) = check_cell(path).unwrap_or_else(|e| panic!("{e}"));
+        assert!(features.contains(&"family high-shelf".to_string()), "{shown}: {features:?}");
+        let cell = Cell::load(path).unwrap();
+        let scene = Scene::build(&cell).unwrap();
+        let model = RiskModel::new(&cell, &scene).unwrap();
+        let baseline = Conditions::baseline(&cell, &scene);
+        let a = assess(&scene, &model, &baseline);
+        let before = Report::new(&cell, &scene, &model, &baseline, &a);
+        let head_in_walkway = before.hazards.iter().any(|h| {
+            h.area == "walkway"
+                && matches!(h.region, riskrl::body::BodyRegion::Skull | riskrl::body::BodyRegion::Face)
+                && h.risk > before.summary.acceptable_level
+        });
+        assert!(head_in_walkway, "{shown}: no unacceptable head contact in the walkway");
+        // The whole-grid zone, written out by hand: the grid's floor up to the zones'
+        // 2.5 m ceiling, all cycle.
+        let g = cell.grid.rect();
+        let whole = vec![riskrl::measures::Measure::TcpZone(riskrl::measures::TcpZone {
+            min_m: [g.min[0], g.min[1], 0.0],
+            max_m: [g.max[0], g.max[1], 2.5],
+            active_s: None,
+            speed_limit_mps: None,
+        })];
+        let applied = apply_measures(&cell, &scene, &model, &whole);
+        let with = Report::with_measures(&cell, &scene, &model, &whole, &applied, &a);
+        assert!(!with.summary.accepted, "{shown}: the whole-grid zone is accepted");
+        let reference = load_measures(&path.parent().unwrap().join("reference.measures.yaml"), &cell).unwrap();
+        assert!(
+            reference.iter().any(|m| matches!(m, riskrl::measures::Measure::PhysicalBarrier(_))),
+            "{shown}: the reference has no fence"
+        );
+    }
+}
+
 #[test]
 fn the_same_seed_writes_the_same_bytes_and_other_seeds_differ() {
     let (a, _) = generate_into("gen_seed_a", 77, 4);
@@ -317,7 +365,7 @@ fn the_output_folder_can_be_moved_and_generated_again() {
     let cell = Cell::load(&moved.join("cell-3-2/cell.yaml")).expect("the moved cell loads");
     Scene::build(&cell).expect("and its robot with it");
     // A second run into the folder replaces the earlier output.
-    generate(&GenerateRequest { seed: 3, count: 1, out_dir: moved.clone() }).expect("regenerate");
+    generate(&GenerateRequest { seed: 3, count: 1, out_dir: moved.clone(), mix: Mix::Default }).expect("regenerate");
     let files = tree(&moved);
     assert!(files.keys().all(|p| !p.starts_with("cell-3-1") && !p.starts_with("cell-3-2")), "{:?}", files.keys());
     assert!(files.contains_key(Path::new("cell-3-0/cell.yaml")));

@@ -1,4 +1,4 @@
-//! The four families of generated workstations, each built so that a different kind
+//! The families of generated workstations, each built so that a different kind
 //! of measure is the planted answer (docs/generate.md, "Families"):
 //!
 //! - [`Family::Aisle`]: a third-party aisle passes the robot cell within reach of the
@@ -12,7 +12,11 @@
 //!   while the robot moves;
 //! - [`Family::SharedTable`]: operator and robot share one table, as in the examples:
 //!   a TCP zone just over the spot where the gripper sets the part down (contact
-//!   limiting), whenever the TCP is in it.
+//!   limiting), whenever the TCP is in it;
+//! - [`Family::HighShelf`] (the hard mix): the robot takes parts off a shelf at head
+//!   height beside a walkway and sets them down in front of the operator: a fence round
+//!   the shelf's walkway side, where no speed makes a head contact acceptable, and TCP
+//!   zones over the pick and the hand-over. No zone alone, however large, is accepted.
 
 use std::f64::consts::PI;
 
@@ -32,10 +36,34 @@ pub enum Family {
     HandOver,
     Enclosure,
     SharedTable,
+    HighShelf,
+}
+
+/// Which families a run of `riskrl generate` draws from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mix {
+    /// The four families of [`Family::DEFAULT_MIX`], with even odds.
+    Default,
+    /// Cells that need separation and zones together ([`Family::HARD_MIX`]): the
+    /// whole-grid zone, or any set of zones, is never accepted there.
+    Hard,
+}
+
+impl Mix {
+    /// The mix's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mix::Default => "default",
+            Mix::Hard => "hard",
+        }
+    }
 }
 
 impl Family {
-    pub const ALL: [Family; 4] = [Family::Aisle, Family::HandOver, Family::Enclosure, Family::SharedTable];
+    /// The families of the default mix; their order is part of every seed's cells.
+    pub const DEFAULT_MIX: [Family; 4] = [Family::Aisle, Family::HandOver, Family::Enclosure, Family::SharedTable];
+    /// The families of the hard mix.
+    pub const HARD_MIX: [Family; 1] = [Family::HighShelf];
 
     /// The family's name in the files.
     pub fn name(self) -> &'static str {
@@ -44,6 +72,7 @@ impl Family {
             Family::HandOver => "hand-over",
             Family::Enclosure => "enclosure",
             Family::SharedTable => "shared-table",
+            Family::HighShelf => "high-shelf",
         }
     }
 
@@ -60,12 +89,25 @@ impl Family {
             Family::SharedTable => {
                 "operator and robot share one table; the gripper sets the part down in front of the operator"
             }
+            Family::HighShelf => {
+                "the robot takes parts off a shelf at head height beside a walkway and sets them down in front of \
+                 the operator"
+            }
         }
     }
 
-    /// Even odds: half the cells plant separation, half a speed zone.
-    pub(super) fn draw(dice: &mut Dice) -> Family {
-        dice.pick(&Family::ALL)
+    /// The mix the family belongs to.
+    pub fn mix(self) -> Mix {
+        if Family::HARD_MIX.contains(&self) { Mix::Hard } else { Mix::Default }
+    }
+
+    /// Even odds within the mix: in the default mix half the cells plant separation,
+    /// half a speed zone.
+    pub(super) fn draw(dice: &mut Dice, mix: Mix) -> Family {
+        match mix {
+            Mix::Default => dice.pick(&Family::DEFAULT_MIX),
+            Mix::Hard => dice.pick(&Family::HARD_MIX),
+        }
     }
 }
 
@@ -86,6 +128,10 @@ pub(super) enum Planted {
     /// is within the operator's reach too, of `pick`, each active whenever the TCP is
     /// in it.
     TableZones { place: (usize, usize), pick: Option<(usize, usize)> },
+    /// A fence along `fence` (round the shelf's walkway side), then, as the hazards
+    /// left ask for them, a TCP zone round the TCP's path by the walkway (whenever the
+    /// TCP is in it) and one round the hand-over at `place_row`.
+    ShelfFence { fence: Vec<[f64; 2]>, place_row: usize },
 }
 
 /// A drawn cell before it is written out.
@@ -132,6 +178,13 @@ pub(super) enum Pending {
     },
     /// The guard walls round `inside` and the door on `side`.
     Enclosure(EnclosurePlan),
+    /// The walkway beyond the high shelf on `side`: its width, and the grid's margin.
+    Walkway {
+        side: Side,
+        width_m: f64,
+        exposure: &'static str,
+        margin_m: f64,
+    },
 }
 
 /// An enclosure still to be closed: everything inside it and how it is drawn.
@@ -206,6 +259,7 @@ pub(super) fn draw(
         Family::HandOver => hand_over(dice, &mut d, &kin, &mount, sides)?,
         Family::Enclosure => enclosure(dice, &mut d, &kin, &mount, sides)?,
         Family::SharedTable => shared_table(dice, &mut d, &kin, sides)?,
+        Family::HighShelf => high_shelf(dice, &mut d, &kin, &mount, sides)?,
     }
     Ok(d)
 }
@@ -628,6 +682,117 @@ fn shared_table(dice: &mut Dice, d: &mut Draft, kin: &Kin, sides: [Side; 4]) -> 
     d.rows = rows;
     d.planted = Planted::TableZones { place, pick };
     Ok(())
+}
+
+/// The high shelf's top, m: from about the face of a short person to the skull of a
+/// tall one (docs/risk-model.md §2: at statures 1.60–1.90 m the head's bands run
+/// from 1.42 to 1.95 m), so that the gripper over it is at head height.
+const SHELF_TOP_M: (f64, f64) = (1.25, 1.40);
+
+/// How far the fence round the high shelf stands off its walkway face, m: beyond the
+/// head's 0.15 m reach (docs/risk-model.md §2), the reach disc's rounding to a cell
+/// and the gripper's overhang past the shelf's edge.
+pub(super) const SHELF_FENCE_OFF_M: f64 = 0.35;
+/// How far its returns run beside the shelf's ends, m: clear of the arm over the
+/// shelf, and too narrow a gap for anyone to step into.
+pub(super) const SHELF_FENCE_GAP_M: f64 = 0.25;
+
+/// The walkway beside the high shelf.
+pub(super) const WALKWAY_AREA: &str = "walkway";
+
+/// (e) The high shelf (the hard mix): the robot takes parts off a shelf at head height
+/// (a buffer shelf, a machine's outfeed) whose far side borders a walkway, and sets them
+/// down on the table in front of the operator's station across from it (opposite, 70 %,
+/// or beside, 30 %). A passer-by's head is within reach of the gripper at the pick,
+/// and no speed makes a head contact acceptable (docs/risk-model.md §6): only keeping
+/// people off the shelf's walkway side does.
+fn high_shelf(dice: &mut Dice, d: &mut Draft, kin: &Kin, mount: &Mount, sides: [Side; 4]) -> Result<(), String> {
+    let shelf_side = sides[0];
+    let place_side = if dice.chance(0.7) { shelf_side.opposite() } else { sides[1] };
+    let near_m = mount.half_m + dice.stepped(0.05, 0.15, 0.05);
+    let depth = dice.stepped(0.3, 0.4, 0.05);
+    let width = dice.stepped(0.6, 1.0, 0.05);
+    let lateral = dice.stepped(-0.2, 0.2, 0.05);
+    let shelf = Part {
+        name: "shelf_1".into(),
+        what: "shelf at head height (work surface)",
+        rect: Rect::along(
+            shelf_side.axis,
+            shelf_side.sign * near_m,
+            shelf_side.sign * (near_m + depth),
+            lateral - width / 2.0,
+            lateral + width / 2.0,
+        ),
+        top_m: dice.stepped(SHELF_TOP_M.0, SHELF_TOP_M.1, 0.01),
+        shape: Shape::Box,
+    };
+    let place = work_surface(dice, place_side, mount.half_m, 0.3, 2, 0.0);
+    d.parts.extend([shelf.clone(), place.clone()]);
+    apart(&d.parts)?;
+    let exposure = dice.pick(&["hourly", "daily"]);
+    station_across(dice, d, place.rect, place_side, exposure);
+    // The pick in the half of the shelf next to the walkway, the place in the half of
+    // the table next to the operator.
+    let half_towards = |top: Rect, side: Side| {
+        let (edge, back) = (top.face(side), top.face(side.opposite()));
+        let (c0, c1) = top.across(side);
+        Rect::along(side.axis, edge, (edge + back) / 2.0, c0, c1)
+    };
+    let obstacles = Obstacles::new(&d.parts, 0);
+    let program = Program {
+        pick: (half_towards(top_of(&shelf), shelf_side), shelf.top_m),
+        place: (half_towards(top_of(&place), place_side), place.top_m),
+        pick_wait_s: dice.stepped(0.2, 0.6, 0.01),
+        place_wait_s: dice.stepped(0.2, 0.6, 0.01),
+        park_s: None,
+        pace: collaborative_pace(dice),
+        obstacles: &obstacles,
+    };
+    let rows = program.rows(dice, kin, d.arm)?;
+    let place_row = row_of(&rows, PLACE);
+    d.rows = rows;
+    d.pending = Pending::Walkway {
+        side: shelf_side,
+        width_m: dice.stepped(0.8, 1.2, 0.05),
+        exposure: dice.pick(&["daily", "weekly"]),
+        margin_m: dice.stepped(0.3, 0.6, 0.05),
+    };
+    d.planted = Planted::ShelfFence { fence: Vec::new(), place_row };
+    Ok(())
+}
+
+/// Places the walkway along the high shelf's far face and the grid round everything,
+/// and plans the fence: round the shelf's walkway side, [`SHELF_FENCE_OFF_M`] off its
+/// face, its returns [`SHELF_FENCE_GAP_M`] beside the shelf's ends back to the face
+/// towards the robot, so that the strip it closes off is reachable from nowhere.
+pub(super) fn place_walkway(d: &mut Draft, sweep: &Sweep) {
+    let Pending::Walkway { side, width_m, exposure, margin_m } = d.pending.clone() else { return };
+    let Planted::ShelfFence { place_row, .. } = d.planted.clone() else { return };
+    let shelf = d.parts[1].rect;
+    let near = shelf.face(side);
+    let far = near + side.sign * width_m;
+    let around = grid_round(extent(d).union(&sweep.footprint), margin_m);
+    let beyond = far + side.sign * margin_m;
+    let face = if side.sign > 0.0 { beyond.max(around.face(side)) } else { beyond.min(around.face(side)) };
+    let grid = grid_round(around.with_face(side, face), 0.0);
+    let (c0, c1) = grid.across(side);
+    d.areas.push(Area {
+        name: WALKWAY_AREA,
+        human: "third_party",
+        exposure,
+        rect: Rect::along(side.axis, near, far, c0, c1),
+    });
+    d.grid = grid;
+    let (s0, s1) = shelf.across(side);
+    let (back, out) = (shelf.face(side.opposite()), near + side.sign * SHELF_FENCE_OFF_M);
+    let at = |along: f64, across: f64| match side.axis {
+        super::layout::Axis::X => [along, across],
+        super::layout::Axis::Y => [across, along],
+    };
+    let (a0, a1) = (s0 - SHELF_FENCE_GAP_M, s1 + SHELF_FENCE_GAP_M);
+    let fence = vec![at(back, a0), at(out, a0), at(out, a1), at(back, a1)];
+    d.planted = Planted::ShelfFence { fence, place_row };
+    d.pending = Pending::Nothing;
 }
 
 /// Lays out what is left once the motion is known (the grid, access, clutter) for the

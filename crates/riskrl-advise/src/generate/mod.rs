@@ -3,9 +3,10 @@
 //!
 //! Each cell is drawn from its own random stream (the seed and the cell's number), so
 //! cell k of a seed is the same whatever `--count` is, and the same seed writes the
-//! same bytes on every machine. A cell belongs to one of four families
-//! ([`Family`]), each built so that a different measure is the answer, and comes with
-//! that answer, its planted reference. A drawn cell is kept only when
+//! same bytes on every machine. A cell belongs to one of the four families of the
+//! default mix or to the hard mix's ([`Family`], [`Mix`]), each built so that a
+//! different measure is the answer, and comes with that answer, its planted
+//! reference. A drawn cell is kept only when
 //!
 //! - its motion is one a real cell could run: within the URDF joint speeds and the
 //!   stated joint accelerations, the arm's geometry clear of every component and the
@@ -42,8 +43,8 @@ use arms::{ARMS, ArmModel};
 use clearance::{ArmGeometry, ArmPose, Obstacles, Sweep};
 use converge::{MAX_FRAMES, load_text, rule_frames, same_verdicts};
 use dice::Dice;
-pub use families::Family;
 use families::{Draft, Pending};
+pub use families::{Family, Mix};
 use layout::Side;
 use riskrl_core::access::{AccessScratch, accessible_area};
 use riskrl_core::cell::{BudgetSpec, Cell, GeometryKind, Waypoints};
@@ -84,6 +85,7 @@ pub struct GenerateRequest {
     pub seed: u64,
     pub count: usize,
     pub out_dir: PathBuf,
+    pub mix: Mix,
 }
 
 /// Writes `count` cells into `out_dir` (see the command's help) and returns the paths
@@ -95,8 +97,10 @@ pub fn generate(req: &GenerateRequest) -> Result<Vec<PathBuf>, Error> {
     out_dir::prepare_out_dir(&req.out_dir)?;
     let marker = req.out_dir.join(MARKER_FILE);
     let note = format!(
-        "Written by `riskrl generate --seed {} --count {}`.\nA later `riskrl generate` into this folder replaces everything in it.\n",
-        req.seed, req.count
+        "Written by `riskrl generate --seed {} --count {}{}`.\nA later `riskrl generate` into this folder replaces everything in it.\n",
+        req.seed,
+        req.count,
+        mix_flag(req.mix)
     );
     std::fs::write(&marker, note).map_err(|e| io_error(&marker, e))?;
     let generator = Generator::install(&req.out_dir)?;
@@ -108,7 +112,7 @@ pub fn generate(req: &GenerateRequest) -> Result<Vec<PathBuf>, Error> {
     let paths = (0..req.count)
         .into_par_iter()
         .map(|k| {
-            let cell = generator.cell(req.seed, k)?;
+            let cell = generator.cell(req.seed, k, req.mix)?;
             let path = cell.write()?;
             bar.inc(1);
             Ok(path)
@@ -116,6 +120,14 @@ pub fn generate(req: &GenerateRequest) -> Result<Vec<PathBuf>, Error> {
         .collect::<Result<Vec<PathBuf>, Error>>();
     bar.finish_and_clear();
     paths
+}
+
+/// The `--mix` flag as the command line was given it: nothing for the default.
+pub(crate) fn mix_flag(mix: Mix) -> String {
+    match mix {
+        Mix::Default => String::new(),
+        _ => format!(" --mix {}", mix.name()),
+    }
 }
 
 fn io_error(path: &Path, e: std::io::Error) -> Error {
@@ -173,14 +185,14 @@ impl Generator {
         Ok(Generator { out_dir: out_dir.to_path_buf(), arms })
     }
 
-    /// Cell `k` of `seed`, drawn until riskrl accepts it and its reference.
-    pub fn cell(&self, seed: u64, k: usize) -> Result<GeneratedCell, Error> {
+    /// Cell `k` of `seed` in `mix`, drawn until riskrl accepts it and its reference.
+    pub fn cell(&self, seed: u64, k: usize, mix: Mix) -> Result<GeneratedCell, Error> {
         let folder = self.out_dir.join(format!("cell-{seed}-{k}"));
         let path = folder.join(CELL_FILES[0]);
         let mut dice = Dice::for_cell(seed, k);
         // The family is drawn once: a family whose draws fail more often is not
         // crowded out by the others.
-        let family = Family::draw(&mut dice);
+        let family = Family::draw(&mut dice, mix);
         let mut last_reason = String::new();
         for draw in 1..=ATTEMPTS_PER_CELL {
             let arm_index = dice.below(ARMS.len());
@@ -232,6 +244,7 @@ impl Draw<'_> {
                 let out = plan.side.out([line; 2]).max(wall_out);
                 families::close_enclosure(&mut d, &sweep, families::curtain_line(plan.side, out));
             }
+            Pending::Walkway { .. } => families::place_walkway(&mut d, &sweep),
         }
         self.accepted(&mut d)
     }
@@ -417,7 +430,7 @@ impl Draw<'_> {
     /// The planted reference of `d` on the cell `own`, and its report there, when
     /// riskrl accepts it at the cell's own sampling.
     fn reference_at(&self, d: &Draft, own: &LoadedCell) -> Result<(reference::Reference, Report), String> {
-        let reference = reference::build(&d.planted, &own.cell, &own.scene, &own.baseline_report())?;
+        let reference = reference::build(&d.planted, own)?;
         if !riskrl_core::measures::valid_set(&reference.measures, &own.cell) {
             return Err("the planted reference is not a valid measures file".into());
         }

@@ -5,12 +5,14 @@
 
 use nalgebra::Isometry3;
 
-use super::families::{HAND_OVER_AREA, Planted};
+use super::families::{HAND_OVER_AREA, Planted, WALKWAY_AREA};
 use super::layout::{Axis, Side};
+use riskrl_core::body::BodyRegion;
 use riskrl_core::cell::Cell;
 use riskrl_core::kinematics::link_poses;
 use riskrl_core::limits::iso13855_min_distance;
-use riskrl_core::measures::{DetectionBarrier, Measure, TcpZone, ZONE_MAX_HEIGHT_M};
+use riskrl_core::loaded::LoadedCell;
+use riskrl_core::measures::{DetectionBarrier, Measure, PhysicalBarrier, TcpZone, ZONE_MAX_HEIGHT_M};
 use riskrl_core::report::Report;
 use riskrl_core::scene::Scene;
 
@@ -52,13 +54,14 @@ pub(super) fn curtain_out_m(cell: &Cell, scene: &Scene, side: Side, frames: &[us
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// The reference of a cell whose family planted `planted`, on the cell's own scene
-/// and its report without measures `baseline`.
+/// The reference of a cell whose family planted `planted`, on the cell as loaded at
+/// its own sampling.
 ///
 /// # Errors
 /// The cell is not what its family meant it to be (the robot comes near the station
 /// outside the hand-over, ...): it is drawn again.
-pub(super) fn build(planted: &Planted, cell: &Cell, scene: &Scene, baseline: &Report) -> Result<Reference, String> {
+pub(super) fn build(planted: &Planted, own: &LoadedCell) -> Result<Reference, String> {
+    let (cell, scene, baseline) = (&own.cell, &own.scene, &own.baseline_report());
     let (t0, t_end) = (scene.path.start_s(), scene.path.start_s() + scene.path.duration_s());
     let times = &cell.waypoints.times_s;
     let g = cell.grid.rect();
@@ -95,32 +98,10 @@ pub(super) fn build(planted: &Planted, cell: &Cell, scene: &Scene, baseline: &Re
             })
         }
         Planted::HandOverZone { place_row } => {
-            let frames = hand_over_frames(scene, baseline, times[*place_row])?;
-            let (first, last) = (frames[0], frames[frames.len() - 1]);
-            // Switched on early enough for its limits to be in force from the first
-            // frame's interval on, to the end of the last one's.
-            let on = scene.interval_s[first][0] - cell.controller.switch_transition_s;
-            let window = [floor_ms(on).max(t0), ceil_ms(scene.interval_s[last][1]).min(t_end)];
-            // Every ball the TCP's track keeps it in over those intervals.
-            let corners = frames.iter().flat_map(|&t| {
-                scene.track_over(t).iter().flat_map(|p| {
-                    let r = nalgebra::Vector3::repeat(p.tcp_radius_m);
-                    [p.tcp_centre - r, p.tcp_centre + r]
-                })
-            });
-            let zone = tcp_box(cell, corners, Some(window));
-            Ok(Reference {
-                measures: vec![Measure::TcpZone(zone)],
-                why: vec![format!(
-                    "A TCP speed zone round the robot's motion while it sets the part down within the operator's \
-                     reach at the station ({}–{} s), active only then: there the operator's hand can be clamped \
-                     between the gripper and the table.",
-                    riskrl_core::text::fixed(window[0], 3),
-                    riskrl_core::text::fixed(window[1], 3)
-                )],
-                separation: false,
-            })
+            let (zone, why) = hand_over_zone(cell, scene, baseline, times[*place_row])?;
+            Ok(Reference { measures: vec![Measure::TcpZone(zone)], why: vec![why], separation: false })
         }
+        Planted::ShelfFence { fence, place_row } => shelf_fence(own, baseline, fence, times[*place_row]),
         Planted::TableZones { place, pick } => {
             let zone = |(from, to): (usize, usize)| tcp_box(cell, path_tcp(scene, times[from], times[to]), None);
             let place_zone = zone(*place);
@@ -143,6 +124,82 @@ pub(super) fn build(planted: &Planted, cell: &Cell, scene: &Scene, baseline: &Re
             Ok(Reference { measures, why, separation: false })
         }
     }
+}
+
+/// The TCP zone round the hand-over at `place_s`, active only then, and why it is
+/// there, from the unacceptable hazards of `report` (all at the station).
+fn hand_over_zone(cell: &Cell, scene: &Scene, report: &Report, place_s: f64) -> Result<(TcpZone, String), String> {
+    let (t0, t_end) = (scene.path.start_s(), scene.path.start_s() + scene.path.duration_s());
+    let frames = hand_over_frames(scene, report, place_s)?;
+    let (first, last) = (frames[0], frames[frames.len() - 1]);
+    // Switched on early enough for its limits to be in force from the first
+    // frame's interval on, to the end of the last one's.
+    let on = scene.interval_s[first][0] - cell.controller.switch_transition_s;
+    let window = [floor_ms(on).max(t0), ceil_ms(scene.interval_s[last][1]).min(t_end)];
+    let zone = tcp_box(cell, track_corners(scene, &frames), Some(window));
+    let why = format!(
+        "A TCP speed zone round the robot's motion while it sets the part down within the operator's \
+         reach at the station ({}–{} s), active only then: there the operator's hand can be clamped \
+         between the gripper and the table.",
+        riskrl_core::text::fixed(window[0], 3),
+        riskrl_core::text::fixed(window[1], 3)
+    );
+    Ok((zone, why))
+}
+
+/// The high shelf's reference: the fence along `fence`, then a zone round the TCP's
+/// path wherever hazards in the walkway are left (a hand over the fence), then a zone
+/// round the hand-over at `place_s` where hazards at the station are left.
+///
+/// # Errors
+/// No head contact in the walkway is unacceptable without measures (the cell would
+/// not be one that needs separation), or what is left after the fence is not what the
+/// zones are for.
+fn shelf_fence(own: &LoadedCell, baseline: &Report, fence: &[[f64; 2]], place_s: f64) -> Result<Reference, String> {
+    let (cell, scene) = (&own.cell, &own.scene);
+    let acceptable = baseline.summary.acceptable_level;
+    let head = |r: &Report| {
+        r.hazards.iter().any(|h| {
+            h.area == WALKWAY_AREA && matches!(h.region, BodyRegion::Skull | BodyRegion::Face) && h.risk > acceptable
+        })
+    };
+    if !head(baseline) {
+        return Err("no unacceptable head contact in the walkway".into());
+    }
+    let mut measures = vec![Measure::PhysicalBarrier(PhysicalBarrier { points: fence.to_vec() })];
+    let mut why = vec![format!(
+        "A fence round the shelf's walkway side, {} m off its face and back beside its ends: from the \
+         walkway a passer-by's head is within reach of the gripper at the pick, and no speed makes a head \
+         contact acceptable; the strip it closes off is reachable from nowhere.",
+        riskrl_core::text::fixed(super::families::SHELF_FENCE_OFF_M, 2)
+    )];
+    let left = |measures: &[Measure], area: &str| {
+        let (_, report) = own.with_measures(measures);
+        let here = report.hazards.iter().any(|h| h.area == area && h.risk > acceptable);
+        (report, here)
+    };
+    let (with_fence, walkway_left) = left(&measures, WALKWAY_AREA);
+    if walkway_left {
+        // Over the frames of the walkway's hazards left and one either side.
+        let frames = area_frames(scene, &with_fence, WALKWAY_AREA);
+        let zone = tcp_box(cell, track_corners(scene, &frames), None);
+        why.push(format!(
+            "A TCP speed zone round the gripper's path by the shelf (from {} m up), whenever the TCP is in it: \
+             a passer-by's hand reaches over the fence to the gripper there.",
+            riskrl_core::text::fixed(zone.min_m[2], 3)
+        ));
+        measures.push(Measure::TcpZone(zone));
+    }
+    let (report, station_left) = left(&measures, HAND_OVER_AREA);
+    if head(&report) {
+        return Err("a head contact in the walkway is left with the fence".into());
+    }
+    if station_left {
+        let (zone, text) = hand_over_zone(cell, scene, &report, place_s)?;
+        measures.push(Measure::TcpZone(zone));
+        why.push(text);
+    }
+    Ok(Reference { measures, why, separation: true })
 }
 
 fn axis_name(axis: Axis) -> &'static str {
@@ -188,6 +245,35 @@ fn hand_over_frames(scene: &Scene, baseline: &Report, place_s: f64) -> Result<Ve
         return Err("the robot is within the operator's reach for half the cycle or more".into());
     }
     Ok((first - 1..=last + 1).collect())
+}
+
+/// The corners of every ball the TCP's track keeps it in over the intervals of
+/// `frames`: a zone round them holds each of those frames.
+fn track_corners<'a>(scene: &'a Scene, frames: &'a [usize]) -> impl Iterator<Item = nalgebra::Point3<f64>> + 'a {
+    frames.iter().flat_map(|&t| {
+        scene.track_over(t).iter().flat_map(|p| {
+            let r = nalgebra::Vector3::repeat(p.tcp_radius_m);
+            [p.tcp_centre - r, p.tcp_centre + r]
+        })
+    })
+}
+
+/// The frames of `report`'s unacceptable hazards in `area`, and one either side,
+/// round the cycle.
+fn area_frames(scene: &Scene, report: &Report, area: &str) -> Vec<usize> {
+    let n = scene.frames();
+    let mut hot = vec![false; n];
+    let acceptable = report.summary.acceptable_level;
+    for h in report.hazards.iter().filter(|h| h.area == area) {
+        for run in h.runs.iter().filter(|r| r.risk > acceptable) {
+            let [a, b] = run.frames;
+            let length = if b >= a { b - a } else { b + n - a };
+            for k in 0..=length + 2 {
+                hot[(a + k + n - 1) % n] = true;
+            }
+        }
+    }
+    (0..n).filter(|&t| hot[t]).collect()
 }
 
 /// TCP positions along the programmed path from `from_s` to `to_s`, 1 ms apart.

@@ -17,11 +17,12 @@ impl Draft {
         let name = format!("cell-{seed}-{k}");
         let g = &self.grid;
         y += &format!(
-            "# riskrl generated workstation {name} (`riskrl generate --seed {seed}`, cell {k}).\n\
+            "# riskrl generated workstation {name} (`riskrl generate --seed {seed}{}`, cell {k}).\n\
              # A procedurally drawn cell for testing and comparing proposers, not a real\n\
              # workstation. Family `{}`: {}.\n\
              # {} on {} ({} m top), turned {} rad. Planted measures: reference.measures.yaml.\n\
              # Sources of the figures: docs/generate.md. Units: m, s, kg, rad.\n\n",
+            super::mix_flag(self.family.mix()),
             self.family.name(),
             self.family.describe(),
             arm.name,
