@@ -126,6 +126,33 @@ fn the_proposal_is_the_cheapest_accepted_and_the_alternatives_are_on_the_frontie
     assert!(engineer.accepted && engineer.cost.measures == 2);
 }
 
+/// A set given as `also_from` (what the expert of `train --imitate` gives: a planted
+/// reference) is polished as a start of its own and ends no dearer than it: here the
+/// engineer's file, with a search too short to find anything as cheap.
+#[test]
+fn polish_also_starts_from_a_given_set_and_never_ends_dearer() {
+    let cem = CemConfig {
+        seed: 1,
+        population: 4,
+        max_iterations: Some(1),
+        env: EnvConfig { frames: 8, rows: 16, cols: 16, surface_points: 100 },
+        ..Default::default()
+    };
+    let cell = example("direct-collaboration");
+    let loaded = riskrl::cell::Cell::load(&cell).unwrap();
+    let engineer = riskrl::measures::load_measures(&cell.with_file_name("measures.yaml"), &loaded).unwrap();
+    let mut options = ProposeOptions::new(Proposer::Search(cem), Duration::from_secs(600));
+    options.polish_moves = 20;
+    options.also_from = Some(engineer);
+    let p = propose(&cell, &options).unwrap();
+    let run = p.polish.iter().find(|r| r.start == "reference").expect("a polish run from the given set");
+    let given = p.baselines.iter().find(|b| b.name == "engineer").expect("the same file, beside the cell");
+    assert!(given.accepted);
+    let reached = run.result_cost.expect("polish from an accepted set holds");
+    assert!(reached <= given.cost.total + 1e-9, "polish ended dearer: {reached} > {}", given.cost.total);
+    assert!(p.accepted());
+}
+
 /// The reward of a change is the documented formula: the risk terms relative to the
 /// cell's baseline, less `reward.cost` × the change of the user's cost. Here the risk
 /// figures stay and the cost rises by +100 % cycle time (1.0 with the default

@@ -76,6 +76,10 @@ pub struct Demonstration {
     /// The expert policy file's SHA-256, and the polish moves it was run with.
     pub expert_sha256: String,
     pub polish_moves: usize,
+    /// Polish started from the planted reference too (answers written before it did
+    /// are proposed again).
+    #[serde(default)]
+    pub polished_reference: bool,
     /// `verify` accepts the measures at the cell's own resolution and at finer sampling.
     pub accepted: bool,
     pub cost: f64,
@@ -176,6 +180,7 @@ pub fn demonstrations(
                     && d.sha256 == c.sha256
                     && d.expert_sha256 == expert_sha256
                     && d.polish_moves == options.polish_moves
+                    && d.polished_reference
             })
             .cloned()
     };
@@ -250,6 +255,8 @@ fn expert_answer(
     let config = PolicyRollouts { model: options.expert.clone(), samples: 0, seed: 0 };
     let mut propose_options = ProposeOptions::new(Proposer::Policy(config), options.budget);
     propose_options.polish_moves = options.polish_moves;
+    propose_options.also_from =
+        riskrl_advise::eval::reference::load(c.path, &c.assessed.cell)?.map(|(_, measures)| measures);
     let p = propose(c.path, &propose_options)?;
     let accepted = p.accepted();
     let file = format!("{}.measures.yaml", safe_file_stem(c.name));
@@ -261,6 +268,7 @@ fn expert_answer(
         sha256: c.sha256.to_string(),
         expert_sha256: expert_sha256.to_string(),
         polish_moves: options.polish_moves,
+        polished_reference: true,
         accepted,
         cost: p.report.cost.map_or(f64::NAN, |c| c.total),
         file,

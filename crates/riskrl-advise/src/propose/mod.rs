@@ -156,7 +156,7 @@ pub fn propose(path: &Path, options: &ProposeOptions) -> Result<Proposal, Error>
     };
     let proposed_s = start.elapsed().as_secs_f64();
     let whole = finisher.whole_grid_zone();
-    let (starts, raw) = finisher.starts(deterministic.as_ref(), &ranked, &whole);
+    let (starts, raw) = finisher.starts(deterministic.as_ref(), &ranked, &whole, options.also_from.as_deref());
     let wanted = options.alternatives.clamp(1, MAX_ALTERNATIVES);
     // Only what a fresh `verify` of the written file accepts (its zones' limits included).
     let results: Vec<Alternative> = finisher

@@ -43,6 +43,10 @@ pub struct ProposeOptions {
     pub polish_moves: usize,
     /// With a search: the policy whose rollouts the search starts from.
     pub warm_start: Option<PolicyRollouts>,
+    /// A set polish also starts from when the cell accepts it (its start is named
+    /// `reference`): the expert of `riskrl train --imitate` gives a generated cell's
+    /// planted reference, so that its answer is the cheapest of every start polished.
+    pub also_from: Option<Vec<Measure>>,
 }
 
 impl ProposeOptions {
@@ -58,6 +62,7 @@ impl ProposeOptions {
             cost: None,
             polish_moves: MAX_POLISH_EVALUATIONS,
             warm_start: None,
+            also_from: None,
         }
     }
 

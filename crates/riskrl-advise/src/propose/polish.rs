@@ -155,6 +155,42 @@ pub fn grown(measures: &[Measure], growth: f64, bounds: &Bounds) -> Vec<Measure>
         .collect()
 }
 
+/// `measures` with every fence and light curtain grown by `growth` units: each of its
+/// points `growth` × [`GROW_M`] farther from the mean of its points (within the grid),
+/// so that a curtain is longer and a fence round something stands farther off it;
+/// zones are kept. A fence that the cell's own resolution refuses because it stands a
+/// little too close to what it keeps people from (a polished answer's fence lies on the
+/// edge of a head's reach) is grown the same way as a zone.
+pub fn barriers_grown(measures: &[Measure], growth: f64, bounds: &Bounds) -> Vec<Measure> {
+    let d = growth * GROW_M;
+    let f = &bounds.floor;
+    let away = |points: &[FloorPoint]| -> Vec<FloorPoint> {
+        let n = points.len() as f64;
+        let c = [points.iter().map(|p| p[0]).sum::<f64>() / n, points.iter().map(|p| p[1]).sum::<f64>() / n];
+        points
+            .iter()
+            .map(|p| {
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                let r = dx.hypot(dy);
+                if r == 0.0 {
+                    return *p;
+                }
+                [(p[0] + d * dx / r).clamp(f.min[0], f.max[0]), (p[1] + d * dy / r).clamp(f.min[1], f.max[1])]
+            })
+            .collect()
+    };
+    measures
+        .iter()
+        .map(|m| match m {
+            Measure::PhysicalBarrier(b) => Measure::PhysicalBarrier(PhysicalBarrier { points: away(&b.points) }),
+            Measure::DetectionBarrier(b) => {
+                Measure::DetectionBarrier(DetectionBarrier { points: away(&b.points), active_s: b.active_s })
+            }
+            other => other.clone(),
+        })
+        .collect()
+}
+
 /// Every move of `measures` at `scale`, in the order they are tried: leaving out
 /// first (the largest saving), then per measure the shrinking moves before the rest.
 pub fn moves(measures: &[Measure], scale: f64, bounds: &Bounds) -> Vec<Vec<Measure>> {
@@ -347,6 +383,36 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert_eq!(g[2], fence);
+    }
+
+    /// Barriers grown by 2 units (0.1 m): a curtain from (0.5, 1) to (1.5, 1) is 0.1 m
+    /// longer at each end, its window kept; a U-shaped fence's corners (mean (1, 1))
+    /// each move 0.1 m along their diagonal, the one at the grid's edge clamped there;
+    /// a zone is kept as it is.
+    #[test]
+    fn a_grown_barrier_stands_farther_off_its_centre_within_the_grid() {
+        let curtain =
+            Measure::DetectionBarrier(DetectionBarrier { points: vec![[0.5, 1.0], [1.5, 1.0]], active_s: [1.0, 2.0] });
+        let fence =
+            Measure::PhysicalBarrier(PhysicalBarrier { points: vec![[0.5, 0.5], [0.5, 1.5], [1.5, 1.5], [1.5, 0.5]] });
+        let edge = Measure::PhysicalBarrier(PhysicalBarrier { points: vec![[0.0, 1.0], [1.0, 1.0]] });
+        let z = zone([1.0, 1.0, 1.0], [1.2, 1.2, 1.2], None);
+        let g = barriers_grown(&[curtain, fence, edge, z.clone()], 2.0, &bounds());
+        let near = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+            a.len() == b.len()
+                && a.iter().zip(b).all(|(p, q)| (p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12)
+        };
+        let s = 0.1 / 2f64.sqrt();
+        match (&g[0], &g[1], &g[2]) {
+            (Measure::DetectionBarrier(c), Measure::PhysicalBarrier(f), Measure::PhysicalBarrier(e)) => {
+                assert!(near(&c.points, &[[0.4, 1.0], [1.6, 1.0]]) && c.active_s == [1.0, 2.0], "{c:?}");
+                let corners = [[0.5 - s, 0.5 - s], [0.5 - s, 1.5 + s], [1.5 + s, 1.5 + s], [1.5 + s, 0.5 - s]];
+                assert!(near(&f.points, &corners), "{f:?}");
+                assert!(near(&e.points, &[[0.0, 1.0], [1.1, 1.0]]), "{e:?}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(g[3], z);
     }
 
     /// A judge of a made-up cell: a zone is accepted while it covers the box

@@ -66,8 +66,8 @@ impl PolishSession<'_> {
         }
     }
 
-    /// The proposer's raw answer, and the whole-grid zone when accepted, cheapest
-    /// first. The raw answer is the cheaper of the policy's `deterministic` rollout and
+    /// The proposer's raw answer, the whole-grid zone and `also_from` when accepted,
+    /// cheapest first. The raw answer is the cheaper of the policy's `deterministic` rollout and
     /// the best of `ranked`, each as the cell's own resolution accepts it. Candidates
     /// that failed at the policy resolution are tried too, the deterministic one
     /// first: the cell's own frames bound each interval more tightly than the
@@ -78,6 +78,7 @@ impl PolishSession<'_> {
         deterministic: Option<&Candidate>,
         ranked: &[(Candidate, Option<bool>)],
         whole: &WholeGrid,
+        also_from: Option<&[Measure]>,
     ) -> (Vec<Start>, RawProposal) {
         let mut out = Vec::new();
         let best = deterministic.or(ranked.first().map(|(c, _)| c)).map_or(0, |c| c.measures.len());
@@ -100,19 +101,25 @@ impl PolishSession<'_> {
             let mut cost = polish::Judge::judge(&mut self.judge, &measures);
             tried.push(measures.clone());
             let mut measures = measures;
-            // The deterministic answer, refused, is grown until it holds.
+            // The deterministic answer, refused, is grown until it holds: its zones
+            // first, then its barriers with them.
+            let barriers = measures.iter().any(|m| !matches!(m, Measure::TcpZone(_)));
             if k == 0 && deterministic.is_some() && cost.is_none() {
-                for growth in GROWTH {
-                    if Instant::now() >= self.deadline {
-                        break;
-                    }
-                    // In file form, as every set judged: what is accepted is what is written.
-                    let bigger = polish::Judge::normalize(&self.judge, polish::grown(&measures, growth, &self.bounds));
-                    self.verified += 1;
-                    if let Some(c) = polish::Judge::judge(&mut self.judge, &bigger) {
-                        (measures, cost) = (bigger, Some(c));
-                        raw_growth = growth;
-                        break;
+                'growing: for growth in GROWTH {
+                    let zones = polish::grown(&measures, growth, &self.bounds);
+                    let both = barriers.then(|| polish::barriers_grown(&zones, growth, &self.bounds));
+                    for bigger in std::iter::once(zones).chain(both) {
+                        if Instant::now() >= self.deadline {
+                            break 'growing;
+                        }
+                        // In file form, as every set judged: what is accepted is what is written.
+                        let bigger = polish::Judge::normalize(&self.judge, bigger);
+                        self.verified += 1;
+                        if let Some(c) = polish::Judge::judge(&mut self.judge, &bigger) {
+                            (measures, cost) = (bigger, Some(c));
+                            raw_growth = growth;
+                            break 'growing;
+                        }
                     }
                 }
             }
@@ -134,6 +141,14 @@ impl PolishSession<'_> {
             && !out.iter().any(|s| s.measures == whole.measures)
         {
             out.push(Start { origin: "whole_grid_zone", measures: whole.measures.clone(), cost });
+        }
+        if let Some(measures) = also_from.map(|m| file_form(m, &self.assessed.cell))
+            && !out.iter().any(|s| s.measures == measures)
+        {
+            self.verified += 1;
+            if let Some(cost) = polish::Judge::judge(&mut self.judge, &measures) {
+                out.push(Start { origin: "reference", measures, cost });
+            }
         }
         out.sort_by(|a, b| cheaper_first(&a.cost, &b.cost));
         (out, raw)
