@@ -586,10 +586,7 @@ fn hand_over(dice: &mut Dice, d: &mut Draft, kin: &Kin, mount: &Mount, sides: [S
     let exposure = dice.pick(&["hourly", "daily"]);
     station_across(dice, d, place.rect, place_side, exposure);
     // The part is set down in the half of the table next to the operator.
-    let top = top_of(&place);
-    let (edge, back) = (top.face(place_side), top.face(place_side.opposite()));
-    let (c0, c1) = top.across(place_side);
-    let near = Rect::along(place_side.axis, edge, (edge + back) / 2.0, c0, c1);
+    let near = top_of(&place).half_towards(place_side);
     let obstacles = Obstacles::new(&d.parts, 0);
     let program = Program {
         pick: (top_of(&pick), pick.top_m),
@@ -733,15 +730,10 @@ fn high_shelf(dice: &mut Dice, d: &mut Draft, kin: &Kin, mount: &Mount, sides: [
     station_across(dice, d, place.rect, place_side, exposure);
     // The pick in the half of the shelf next to the walkway, the place in the half of
     // the table next to the operator.
-    let half_towards = |top: Rect, side: Side| {
-        let (edge, back) = (top.face(side), top.face(side.opposite()));
-        let (c0, c1) = top.across(side);
-        Rect::along(side.axis, edge, (edge + back) / 2.0, c0, c1)
-    };
     let obstacles = Obstacles::new(&d.parts, 0);
     let program = Program {
-        pick: (half_towards(top_of(&shelf), shelf_side), shelf.top_m),
-        place: (half_towards(top_of(&place), place_side), place.top_m),
+        pick: (top_of(&shelf).half_towards(shelf_side), shelf.top_m),
+        place: (top_of(&place).half_towards(place_side), place.top_m),
         pick_wait_s: dice.stepped(0.2, 0.6, 0.01),
         place_wait_s: dice.stepped(0.2, 0.6, 0.01),
         park_s: None,

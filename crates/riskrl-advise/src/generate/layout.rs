@@ -56,6 +56,12 @@ impl Rect {
             Axis::Y => (self.x0, self.x1),
         }
     }
+    /// The half of the rectangle next to its face towards `side`.
+    pub(super) fn half_towards(&self, side: Side) -> Rect {
+        let (edge, back) = (self.face(side), self.face(side.opposite()));
+        let (c0, c1) = self.across(side);
+        Rect::along(side.axis, edge, (edge + back) / 2.0, c0, c1)
+    }
     /// The rectangle moved out to `side` so far that its face towards it lies at `to`.
     pub(super) fn with_face(self, side: Side, to: f64) -> Rect {
         let mut r = self;
